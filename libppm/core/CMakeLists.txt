@@ -1,0 +1,1 @@
+ppm_add_layer(core SOURCES error.cpp expression.cpp)

@@ -1,0 +1,2 @@
+ppm_add_layer(discretization SOURCES family.cpp crack.cpp domain.cpp selector.cpp
+              DEPENDS ppm::core)

@@ -1,0 +1,223 @@
+// The scene file (design §4): parsed once into these typed structs and validated
+// completely before anything is allocated. Every key, its default and its range are
+// documented in docs/scene.md; the parser (scene.cpp) is table-driven so each
+// capability adds its keys in one place. SI units throughout.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/error.hpp"
+#include "core/expression.hpp"
+#include "core/types.hpp"
+#include "discretization/domain.hpp"
+#include "discretization/selector.hpp"
+#include "material/elastic.hpp"
+
+namespace ppm::io {
+
+/// Where a value came from in the scene file (for messages after parsing).
+struct SourceLocation {
+  int line = 0;
+  int column = 0;
+};
+
+// ---------------------------------------------------------------- geometry
+struct GmshDomain {
+  std::string file;  ///< .geo / .msh / .step / .brep, relative to the scene file
+};
+using DomainSpec = std::variant<discretization::Domain, GmshDomain>;
+
+struct CrackSpec {
+  std::string name;
+  std::vector<Vec3> polyline;  ///< 2D polyline
+  std::vector<Vec3> polygon;   ///< 3D planar polygon
+  std::string gmsh_physical;   ///< crack from a gmsh physical curve/surface
+};
+
+/// A node set: a primitive selector, a gmsh physical group, or a union/difference
+/// of other sets (by name).
+struct SetSpec {
+  std::string name;
+  std::optional<discretization::Selector> selector;
+  std::string gmsh_physical;
+  std::vector<std::string> union_of;
+  std::vector<std::string> minus;  ///< difference: (selector or union_of) minus these
+  SourceLocation where;
+};
+
+struct LayerSpec {
+  discretization::Side side = discretization::Side::y_max;
+  double thickness = 0.0;  ///< 0 -> horizon
+  std::string set;         ///< name of the node set the layer's points form
+};
+
+struct RegionSpec {
+  std::string material;
+  std::optional<discretization::Selector> selector;  ///< points inside -> this material
+  std::string gmsh_physical;
+};
+
+struct GeometrySpec {
+  DomainSpec domain;
+  double spacing = 0.0;        ///< d [m]
+  double horizon_ratio = 3.0;  ///< m = delta/d
+  Vec3 origin{0, 0, 0};        ///< lattice origin
+  std::array<bool, 3> periodic{false, false, false};
+  std::vector<CrackSpec> cracks;
+  std::vector<SetSpec> sets;  ///< in file order
+  std::vector<LayerSpec> layers;
+  std::vector<RegionSpec> regions;  ///< default: every point gets the first material
+  double horizon() const { return horizon_ratio * spacing; }
+};
+
+// ---------------------------------------------------------------- materials
+enum class RetentionModel { van_genuchten, gardner };
+
+struct RetentionSpec {
+  RetentionModel model = RetentionModel::van_genuchten;
+  double n = 2.0;               ///< van Genuchten n (> 1)
+  double air_entry = 1.0e4;     ///< s_a [Pa]
+  double residual_saturation = 0.0;
+  double saturated_saturation = 1.0;
+  double gardner_alpha = 0.0;   ///< alpha_p [1/Pa] (Gardner)
+};
+
+struct FluidSpec {
+  double density = 1000.0;      ///< rho_w [kg/m^3]
+  double viscosity = 1.0e-3;    ///< mu_w [Pa s]
+  double permeability = 0.0;    ///< intrinsic k [m^2]
+  double bulk_modulus = 2.2e9;  ///< K_w [Pa]
+  double stabilization = 1.0;   ///< G for the flow state, dimensionless (§6.1)
+  RetentionSpec retention;
+};
+
+enum class BreakageRule { tensile, paper };  ///< design §6.2
+enum class CriticalEnergySource { energy_release_rate, toughness };
+
+struct FractureSpec {
+  double energy_release_rate = 0.0;  ///< G_c [J/m^2]
+  double toughness = 0.0;            ///< K_Ic [Pa sqrt(m)] (alternative to G_c, (41)-(42))
+  bool calibrate_on_lattice = false; ///< scale w_cr by the lattice count (§6.2)
+  BreakageRule rule = BreakageRule::tensile;
+  std::optional<double> damage_threshold;  ///< phi_cr; default phi_cr(m) (§6.2)
+};
+
+struct MaterialSpec {
+  std::string name;
+  material::MechanicalModel model;  ///< moduli, stabilization, influence, strain measure
+  double solid_density = 2000.0;    ///< rho_s [kg/m^3]
+  double porosity = 0.0;            ///< phi_0
+  std::optional<FractureSpec> fracture;
+  std::optional<FluidSpec> fluid;
+  SourceLocation where;
+};
+
+// ---------------------------------------------------------------- physics
+enum class FluidPhysics { none, saturated, unsaturated };
+enum class SplitScheme { undrained, drained };
+
+struct PhysicsSpec {
+  FluidPhysics fluid = FluidPhysics::none;
+  bool fracture_flow = false;
+  bool inertia = false;
+  bool rigid_skeleton = false;  ///< flow only, no displacement unknowns
+  SplitScheme split = SplitScheme::undrained;
+  Vec3 gravity{0, 0, 0};        ///< [m/s^2]
+};
+
+struct InitialSpec {
+  double effective_stress = 0.0;  ///< isotropic sigma'_0 [Pa] (tension positive)
+  double pore_pressure = 0.0;     ///< p_w0 [Pa]
+  std::optional<double> suction;  ///< s_0 [Pa]; sets p_w0 = -s_0
+  bool zero_total_stress = false; ///< derive sigma'_0 = -S(s_0) s_0 (§6.3)
+};
+
+// ---------------------------------------------------------------- boundary conditions
+/// One entry of boundary_conditions. Exactly one kind of value is set.
+struct BoundaryConditionSpec {
+  std::string set;
+  /// Prescribed displacement per component (x, y, z); unset components are free.
+  std::array<std::optional<Expression>, 3> displacement;
+  /// Prescribed force density per component [N/m^3].
+  std::array<std::optional<Expression>, 3> force_density;
+  std::optional<Expression> pressure;     ///< Dirichlet water pressure [Pa]
+  std::optional<Expression> water_flux;   ///< [kg/(m^3 s)] through a layer, inflow positive
+  std::optional<Expression> fracture_pressure;
+  SourceLocation where;
+};
+
+// ---------------------------------------------------------------- time, solver, output
+struct TimeSpec {
+  double end = 1.0;   ///< [s]
+  double step = 1.0;  ///< Delta t [s]
+  double beta1 = 0.6, beta2 = 0.6;  ///< Newmark (63)-(65), beta1 >= beta2 >= 0.5
+  double beta3 = 1.0;               ///< pressure rule, >= 0.5
+  int max_cutbacks = 6;             ///< halvings of a failing step
+  bool staggered = false;           ///< re-solve after bonds break until none breaks
+  int max_staggered = 50;
+};
+
+enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres };
+
+struct SolverSpec {
+  double rtol = 1e-6;        ///< Newton relative tolerance
+  double atol = 0.0;         ///< absolute floor; 0 -> 1e-10 * reference residual scale
+  int max_iterations = 25;
+  bool line_search = true;
+  LinearSolverChoice linear = LinearSolverChoice::automatic;
+  double linear_rtol = 1e-10;
+  int threads = 0;           ///< 0 -> all cores
+};
+
+enum class FieldName {
+  displacement, velocity, pressure, fracture_pressure, damage, saturation,
+  dissipated_energy, aperture, broken, stress
+};
+
+struct OutputSpec {
+  int every = 1;  ///< write a step every N time steps (the last one always)
+  std::vector<FieldName> fields;
+  int checkpoint_every = 0;      ///< steps; 0 -> only at the end
+  double checkpoint_minutes = 10.0;
+};
+
+/// The whole scene.
+struct Scene {
+  int version = 1;
+  int dimension = 2;
+  GeometrySpec geometry;
+  std::vector<MaterialSpec> materials;  ///< in file order; region index = position
+  PhysicsSpec physics;
+  InitialSpec initial;
+  std::vector<BoundaryConditionSpec> boundary_conditions;
+  TimeSpec time;
+  SolverSpec solver;
+  OutputSpec output;
+
+  std::string file;  ///< path of the scene file ("" for an embedded scene)
+  std::string text;  ///< the original text
+  /// Non-fatal remarks (a value off by orders of magnitude for its quantity), as
+  /// `file:line:col: key: message`.
+  std::vector<std::string> warnings;
+
+  const MaterialSpec* find_material(const std::string& name) const;
+};
+
+/// Parses and validates a scene. Throws ppm::InputError listing every problem found,
+/// each as file:line:col: key: message (unknown keys with a did-you-mean hint, wrong
+/// types, missing values, out-of-range values, dangling references).
+Scene parse_scene_text(const std::string& text, const std::string& file_name);
+Scene load_scene(const std::string& path);
+
+/// The resolved scene, every default filled in, as YAML that parse_scene_text accepts
+/// again (round trip) — printed by `ppm-solve --check` and stored in the results.
+std::string resolved_scene_yaml(const Scene& scene);
+
+std::string to_string(FieldName f);
+
+}  // namespace ppm::io

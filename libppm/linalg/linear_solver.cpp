@@ -1,0 +1,27 @@
+// make_linear_solver: validates the options and picks the solver family.
+#include <string>
+
+#include "core/error.hpp"
+#include "linalg/linear_solver_impl.hpp"
+
+namespace ppm::linalg {
+
+std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& options) {
+  if (!(options.rtol > 0.0 && options.rtol < 1.0))
+    throw InputError("",
+                     "linear solver: rtol must lie in (0, 1), got " + std::to_string(options.rtol));
+  if (options.max_iterations < 1)
+    throw InputError("", "linear solver: max_iterations must be >= 1, got " +
+                             std::to_string(options.max_iterations));
+  switch (options.kind) {
+    case LinearSolverKind::cholmod:
+    case LinearSolverKind::umfpack:
+      return detail::make_direct_solver(options);
+    case LinearSolverKind::cg:
+    case LinearSolverKind::gmres:
+      return detail::make_iterative_solver(options);
+  }
+  throw InputError("", "linear solver: unknown kind (valid: cholmod, umfpack, cg, gmres)");
+}
+
+}  // namespace ppm::linalg

@@ -1,0 +1,53 @@
+// The one seam between libppm and sparse linear algebra: analyze / factorize / solve.
+// Only linear_solver_suitesparse.cpp includes SuiteSparse.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+
+#include "linalg/csr_matrix.hpp"
+
+namespace ppm::linalg {
+
+enum class LinearSolverKind {
+  cholmod,  ///< sparse Cholesky (SPD); supernodal, OpenBLAS
+  umfpack,  ///< sparse LU (general)
+  cg,       ///< preconditioned conjugate gradients (SPD), Eigen
+  gmres,    ///< preconditioned GMRES (general), Eigen
+};
+
+enum class Preconditioner { jacobi, ilu };
+
+struct LinearSolverOptions {
+  LinearSolverKind kind = LinearSolverKind::cholmod;
+  Preconditioner preconditioner = Preconditioner::ilu;
+  double rtol = 1e-10;  ///< iterative solvers: relative residual
+  int max_iterations = 2000;
+  int threads = 1;  ///< OpenBLAS threads, set process-wide by the direct solvers; < 1: untouched
+};
+
+struct LinearSolveStats {
+  int iterations = 0;       ///< iterative solvers; 0 for direct
+  double residual = 0.0;    ///< final relative residual (iterative) or 0
+  long analyses = 0;        ///< symbolic analyses so far
+  long factorizations = 0;  ///< numeric factorizations so far
+  double analyze_seconds = 0, factorize_seconds = 0, solve_seconds = 0;
+};
+
+/// A linear solver for a fixed sparsity pattern. analyze() once per pattern,
+/// factorize() whenever the values change, solve() any number of times. A singular
+/// or indefinite matrix (for cholmod) throws ppm::NumericalError naming the solver.
+class LinearSolver {
+ public:
+  virtual ~LinearSolver() = default;
+  virtual void analyze(const CsrMatrix& a) = 0;
+  virtual void factorize(const CsrMatrix& a) = 0;
+  virtual void solve(std::span<const double> b, std::span<double> x) = 0;
+  virtual const LinearSolveStats& stats() const = 0;
+  virtual std::string name() const = 0;
+};
+
+std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& options);
+
+}  // namespace ppm::linalg

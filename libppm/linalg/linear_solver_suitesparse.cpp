@@ -1,0 +1,286 @@
+// Direct solvers: CHOLMOD supernodal Cholesky (SPD) and UMFPACK LU (general).
+// The only file of libppm that includes SuiteSparse; it uses the SuiteSparse_long
+// ("_l" / "_dl") interfaces so that ppm::Index arrays are passed without conversion.
+//
+// BLAS threads: the constructor sets OpenBLAS's thread count to options.threads (when
+// >= 1) through openblas_set_num_threads looked up with dlsym, so libppm has no hard
+// dependency on OpenBLAS (with reference BLAS the call is silently skipped). The
+// setting is process-wide, as OpenBLAS's own is.
+#include <dlfcn.h>
+#include <suitesparse/cholmod.h>
+#include <suitesparse/umfpack.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "core/error.hpp"
+#include "linalg/linear_solver_impl.hpp"
+
+namespace ppm::linalg {
+namespace {
+
+static_assert(std::is_same_v<SuiteSparse_long, Index>,
+              "ppm::Index must be SuiteSparse_long to hand CSR arrays to SuiteSparse");
+
+void set_blas_threads(int threads) {
+  if (threads < 1) return;
+  using SetThreads = void (*)(int);
+  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    f(threads);
+}
+
+void check_square(const CsrMatrix& a, const char* solver) {
+  if (a.rows < 0 || static_cast<Index>(a.row_ptr.size()) != a.rows + 1 ||
+      a.row_ptr[a.rows] != a.nnz() || a.val.size() != a.col.size())
+    throw NumericalError(std::string(solver) + ": malformed CSR matrix");
+}
+
+// ---------------------------------------------------------------------------- CHOLMOD
+
+/// Cholesky A = L L^T of an SPD matrix. A symmetric CSR matrix is its own CSC, so the
+/// CSR "upper" entries (col >= row) of row r are column r's lower triangle in CSC: the
+/// solver keeps that triangle as a CHOLMOD matrix with stype = -1, built once per
+/// pattern (analyze) and refreshed value by value at factorize through `tri_src_`.
+class CholmodSolver final : public LinearSolver {
+ public:
+  explicit CholmodSolver(const LinearSolverOptions& options) {
+    set_blas_threads(options.threads);
+    cholmod_l_start(&common_);
+    common_.print = 0;  // the library prints nothing; status is checked instead
+    common_.supernodal = CHOLMOD_SUPERNODAL;
+    // Default ordering policy: AMD, then METIS (Debian's CHOLMOD is built with it)
+    // where AMD's fill is poor; the better of the two is kept.
+  }
+  ~CholmodSolver() override {
+    free_all();
+    cholmod_l_finish(&common_);
+  }
+  CholmodSolver(const CholmodSolver&) = delete;
+  CholmodSolver& operator=(const CholmodSolver&) = delete;
+
+  void analyze(const CsrMatrix& a) override {
+    detail::ScopedTimer timer(stats_.analyze_seconds);
+    check_square(a, "cholmod");
+    free_all();
+    rows_ = a.rows;
+    nnz_ = a.nnz();
+    tri_src_.clear();
+    for (Index r = 0; r < a.rows; ++r)
+      for (Index k = a.row_ptr[r]; k < a.row_ptr[r + 1]; ++k)
+        if (a.col[k] >= r) tri_src_.push_back(k);
+    const auto n = static_cast<std::size_t>(a.rows);
+    tri_ = cholmod_l_allocate_sparse(n, n, tri_src_.size(), 1, 1, -1, CHOLMOD_REAL, &common_);
+    if (!tri_) throw NumericalError("cholmod: out of memory allocating the matrix");
+    auto* p = static_cast<Index*>(tri_->p);
+    auto* i = static_cast<Index*>(tri_->i);
+    p[0] = 0;
+    Index t = 0;
+    for (Index r = 0; r < a.rows; ++r) {
+      for (Index k = a.row_ptr[r]; k < a.row_ptr[r + 1]; ++k)
+        if (a.col[k] >= r) i[t++] = a.col[k];
+      p[r + 1] = t;
+    }
+    copy_values(a);
+    factor_ = cholmod_l_analyze(tri_, &common_);
+    if (!factor_ || common_.status < CHOLMOD_OK)
+      throw NumericalError("cholmod: symbolic analysis failed (status " +
+                           std::to_string(common_.status) + ")");
+    ++stats_.analyses;
+    factorized_ = false;
+  }
+
+  void factorize(const CsrMatrix& a) override {
+    if (!factor_) analyze(a);
+    detail::ScopedTimer timer(stats_.factorize_seconds);
+    if (a.rows != rows_ || a.nnz() != nnz_)
+      throw NumericalError("cholmod: factorize called with a pattern other than the analyzed one");
+    copy_values(a);
+    factorized_ = false;
+    const int ok = cholmod_l_factorize(tri_, factor_, &common_);
+    ++stats_.factorizations;
+    if (common_.status == CHOLMOD_NOT_POSDEF || (ok && factor_->minor < factor_->n))
+      throw NumericalError("cholmod: matrix not positive definite at column " +
+                           std::to_string(factor_->minor));
+    if (!ok || common_.status < CHOLMOD_OK)
+      throw NumericalError("cholmod: numeric factorization failed (status " +
+                           std::to_string(common_.status) + ")");
+    factorized_ = true;
+  }
+
+  void solve(std::span<const double> b, std::span<double> x) override {
+    detail::ScopedTimer timer(stats_.solve_seconds);
+    if (!factorized_) throw NumericalError("cholmod: solve called without a valid factorization");
+    if (static_cast<Index>(b.size()) != rows_ || static_cast<Index>(x.size()) != rows_)
+      throw NumericalError("cholmod: right-hand side or solution has the wrong size");
+    // A header over the caller's b: CHOLMOD only reads B.
+    cholmod_dense bd{};
+    bd.nrow = bd.nzmax = bd.d = static_cast<std::size_t>(rows_);
+    bd.ncol = 1;
+    bd.x = const_cast<double*>(b.data());
+    bd.z = nullptr;
+    bd.xtype = CHOLMOD_REAL;
+    bd.dtype = CHOLMOD_DOUBLE;
+    // X, Y, E are allocated on the first call and reused afterwards.
+    if (!cholmod_l_solve2(CHOLMOD_A, factor_, &bd, nullptr, &x_, nullptr, &y_, &e_, &common_))
+      throw NumericalError("cholmod: solve failed (status " + std::to_string(common_.status) + ")");
+    std::memcpy(x.data(), x_->x, sizeof(double) * static_cast<std::size_t>(rows_));
+  }
+
+  const LinearSolveStats& stats() const override { return stats_; }
+  std::string name() const override { return "cholmod"; }
+
+ private:
+  void copy_values(const CsrMatrix& a) {
+    auto* v = static_cast<double*>(tri_->x);
+    const Index* src = tri_src_.data();
+    const double* av = a.val.data();
+    const auto n = static_cast<Index>(tri_src_.size());
+    for (Index t = 0; t < n; ++t) v[t] = av[src[t]];
+  }
+  void free_all() {
+    if (factor_) cholmod_l_free_factor(&factor_, &common_);
+    if (tri_) cholmod_l_free_sparse(&tri_, &common_);
+    if (x_) cholmod_l_free_dense(&x_, &common_);
+    if (y_) cholmod_l_free_dense(&y_, &common_);
+    if (e_) cholmod_l_free_dense(&e_, &common_);
+    factorized_ = false;
+  }
+
+  cholmod_common common_{};
+  cholmod_sparse* tri_ = nullptr;
+  cholmod_factor* factor_ = nullptr;
+  cholmod_dense* x_ = nullptr;
+  cholmod_dense* y_ = nullptr;
+  cholmod_dense* e_ = nullptr;
+  std::vector<Index> tri_src_;  ///< position in CsrMatrix::val of each triangle entry
+  Index rows_ = 0, nnz_ = 0;
+  bool factorized_ = false;
+  LinearSolveStats stats_;
+};
+
+// ---------------------------------------------------------------------------- UMFPACK
+
+/// LU of a general square matrix. The CSR arrays of A are the CSC arrays of A^T, so
+/// UMFPACK factors A^T and solves with UMFPACK_At, which gives A x = b. A structurally
+/// symmetric pattern gets the symmetric strategy (AMD/METIS on A + A^T, diagonal
+/// pivots preferred): the default strategy in 3D can fail on huge memory estimates.
+class UmfpackSolver final : public LinearSolver {
+ public:
+  explicit UmfpackSolver(const LinearSolverOptions& options) {
+    set_blas_threads(options.threads);
+    umfpack_dl_defaults(control_);
+    control_[UMFPACK_PRL] = 0;
+  }
+  ~UmfpackSolver() override { free_all(); }
+  UmfpackSolver(const UmfpackSolver&) = delete;
+  UmfpackSolver& operator=(const UmfpackSolver&) = delete;
+
+  void analyze(const CsrMatrix& a) override {
+    detail::ScopedTimer timer(stats_.analyze_seconds);
+    check_square(a, "umfpack");
+    free_all();
+    rows_ = a.rows;
+    nnz_ = a.nnz();
+    row_ptr_ = a.row_ptr;
+    col_ = a.col;
+    control_[UMFPACK_STRATEGY] =
+        pattern_symmetric(a) ? UMFPACK_STRATEGY_SYMMETRIC : UMFPACK_STRATEGY_AUTO;
+    // METIS first; AMD/COLAMD when METIS is unavailable or fails. Values are not
+    // needed for the symbolic analysis (statistics only), so a zero-valued pattern
+    // can be analyzed.
+    Index status = UMFPACK_ERROR_internal_error;
+    for (const double ordering : {double(UMFPACK_ORDERING_METIS), double(UMFPACK_ORDERING_AMD)}) {
+      control_[UMFPACK_ORDERING] = ordering;
+      status = umfpack_dl_symbolic(rows_, rows_, row_ptr_.data(), col_.data(), nullptr, &symbolic_,
+                                   control_, info_);
+      if (status == UMFPACK_OK) break;
+      if (symbolic_) umfpack_dl_free_symbolic(&symbolic_);
+    }
+    if (status != UMFPACK_OK)
+      throw NumericalError("umfpack: symbolic analysis failed (status " + std::to_string(status) +
+                           ")");
+    wi_.resize(static_cast<std::size_t>(rows_));
+    w_.resize(5 * static_cast<std::size_t>(rows_));
+    ++stats_.analyses;
+  }
+
+  void factorize(const CsrMatrix& a) override {
+    if (!symbolic_) analyze(a);
+    detail::ScopedTimer timer(stats_.factorize_seconds);
+    if (a.rows != rows_ || a.nnz() != nnz_)
+      throw NumericalError("umfpack: factorize called with a pattern other than the analyzed one");
+    if (numeric_) umfpack_dl_free_numeric(&numeric_);
+    val_ = a.val;  // kept for iterative refinement in solve()
+    const Index status = umfpack_dl_numeric(row_ptr_.data(), col_.data(), val_.data(), symbolic_,
+                                            &numeric_, control_, info_);
+    ++stats_.factorizations;
+    if (status == UMFPACK_WARNING_singular_matrix || !(info_[UMFPACK_RCOND] > 0.0)) {
+      if (numeric_) umfpack_dl_free_numeric(&numeric_);
+      throw NumericalError("umfpack: matrix is singular (zero pivot in the LU factorization)");
+    }
+    if (status != UMFPACK_OK) {
+      if (numeric_) umfpack_dl_free_numeric(&numeric_);
+      throw NumericalError("umfpack: numeric factorization failed (status " +
+                           std::to_string(status) + ")");
+    }
+  }
+
+  void solve(std::span<const double> b, std::span<double> x) override {
+    detail::ScopedTimer timer(stats_.solve_seconds);
+    if (!numeric_) throw NumericalError("umfpack: solve called without a valid factorization");
+    if (static_cast<Index>(b.size()) != rows_ || static_cast<Index>(x.size()) != rows_)
+      throw NumericalError("umfpack: right-hand side or solution has the wrong size");
+    const double* bp = b.data();
+    if (b.data() == x.data()) {  // UMFPACK needs distinct B and X
+      rhs_.assign(b.begin(), b.end());
+      bp = rhs_.data();
+    }
+    const Index status =
+        umfpack_dl_wsolve(UMFPACK_At, row_ptr_.data(), col_.data(), val_.data(), x.data(), bp,
+                          numeric_, control_, info_, wi_.data(), w_.data());
+    if (status != UMFPACK_OK && status != UMFPACK_WARNING_singular_matrix)
+      throw NumericalError("umfpack: solve failed (status " + std::to_string(status) + ")");
+  }
+
+  const LinearSolveStats& stats() const override { return stats_; }
+  std::string name() const override { return "umfpack"; }
+
+ private:
+  static bool pattern_symmetric(const CsrMatrix& a) {
+    for (Index r = 0; r < a.rows; ++r)
+      for (Index k = a.row_ptr[r]; k < a.row_ptr[r + 1]; ++k)
+        if (a.find(a.col[k], r) < 0) return false;
+    return true;
+  }
+  void free_all() {
+    if (numeric_) umfpack_dl_free_numeric(&numeric_);
+    if (symbolic_) umfpack_dl_free_symbolic(&symbolic_);
+  }
+
+  double control_[UMFPACK_CONTROL];
+  double info_[UMFPACK_INFO];
+  void* symbolic_ = nullptr;
+  void* numeric_ = nullptr;
+  std::vector<Index> row_ptr_, col_;  ///< analyzed pattern (= CSC of A^T)
+  std::vector<double> val_;           ///< values of the current factorization
+  std::vector<Index> wi_;             ///< umfpack_dl_wsolve workspace [n]
+  std::vector<double> w_;             ///< umfpack_dl_wsolve workspace [5n] (refinement)
+  std::vector<double> rhs_;           ///< copy of b when b and x alias
+  Index rows_ = 0, nnz_ = 0;
+  LinearSolveStats stats_;
+};
+
+}  // namespace
+
+namespace detail {
+
+std::unique_ptr<LinearSolver> make_direct_solver(const LinearSolverOptions& options) {
+  if (options.kind == LinearSolverKind::cholmod) return std::make_unique<CholmodSolver>(options);
+  return std::make_unique<UmfpackSolver>(options);
+}
+
+}  // namespace detail
+}  // namespace ppm::linalg

@@ -1,0 +1,1 @@
+ppm_add_layer(material SOURCES elastic.cpp DEPENDS ppm::core)

@@ -1,0 +1,2 @@
+ppm_add_layer(physics SOURCES mechanics.cpp
+              DEPENDS ppm::linalg ppm::material ppm::discretization Eigen3::Eigen)

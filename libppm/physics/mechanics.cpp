@@ -1,0 +1,1303 @@
+// Internal force and tangent of the peridynamic skeleton (design §6.1; paper (7)-(11),
+// (18)-(23), (33), (45)-(49)).
+//
+// Notation, per bond b = (i -> j): xi = x_j - x_i (minimum image on periodic axes),
+// eta = u_j - u_i, Y = xi + eta, rho = 1 - broken_b, omega = omega(|xi|; delta) of point
+// i's material, V_j the neighbour's volume. r = reverse[b] is the bond (j -> i).
+//
+//  * Correspondence point i (10), (11), (45): K_i = sum_j rho omega xi (x) xi V_j,
+//    wk_b = rho omega K_i^-1 xi, F_i = I + sum_j eta (x) wk_b V_j, R = Y - F_i xi,
+//    Tbar_i<b> = rho omega (P_i K_i^-1 xi + s_i R) with the dimensionless stabilization of
+//    design §6.1: s_i = G_s (c / delta) / omegabar0_i, omegabar0_i = omega0_i / V_H,
+//    omega0_i = sum over ALL bonds of omega V_j (8), V_H = pi delta^2 (2D), 4/3 pi delta^3.
+//    Small strain: P = sigma0 + lambda tr(eps) 1 + 2 mu eps, eps = sym(F - I) (2D plane
+//    strain: the 3D lambda, mu on the in-plane tensors). Neo-Hookean (compressible):
+//    W = mu/2 (tr C - dim) - mu ln J + lambda/2 (ln J)^2 + sigma0 : E, E = (C - 1)/2, so
+//    P = mu F + (lambda ln J - mu) F^-T + F sigma0 (in 2D the out-of-plane stretch is 1,
+//    which leaves the plane-strain formulas identical with 2 x 2 tensors).
+//  * Water (design §6.1, (46)-(48) read consistently): S T_w,i<b> = omega (S p)_i W_i
+//    K_i^-1 xi on every bond, broken or not (omega, not rho omega); W = 1 for small strain,
+//    the ordinary model and degenerate points, W = J F^-T for neo-Hookean (47). The total
+//    state is T = Tbar - S T_w, so sigma0 = S p 1 cancels bond by bond in an intact body.
+//  * Ordinary (LPS) point (18)-(23): e = |Y| - |xi|, theta = (dim/m_v) sum rho omega |xi| e
+//    V_j, t = rho omega [alpha e + kappa' |xi| theta + p0 dim |xi| / m_v], T = t Y/|Y|, with
+//    alpha = beta G / m_v and kappa' = dim K_dim / m_v - alpha / dim, i.e.
+//    t = (dim K_dim theta / m_v) omega x + (beta G / m_v) omega (e - theta x / dim):
+//    3D K_dim = K, beta = 15; 2D plane strain K_dim = kappa = K + G/3, beta = 8. Initial
+//    stress: only its isotropic part p0 = tr(sigma0)/dim enters (energy p0 theta).
+//    Energy density W = K_dim theta^2 / 2 + alpha/2 sum rho omega e_d^2 V_j + p0 theta.
+//  * Degenerate correspondence point (rcond(K) < shape_rcond_min or fewer than dim unbroken
+//    bonds): no correspondence part, no initial stress; each unbroken bond gets the linear
+//    spring T_i<b> = rho omega k_i ((xi . eta) / |xi|^3) xi, k_i = c V_H / (2 omega0_i): half
+//    the bond-based (PMB) pair stiffness on each side, so a full family of such springs
+//    has the PMB bulk modulus. Energy 1/2 sum_j rho omega k_i (xi . eta)^2 / |xi|^3 V_j.
+//    Its water force uses the isotropic shape tensor K = (m0/dim) 1, m0 = sum over all
+//    bonds of omega |xi|^2 V_j (30). Ordinary points keep the LPS law (finite for any
+//    m_v > 0) and only their water force takes that fallback.
+//  * f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>), gathered per point (pass 2) from the
+//    per-point kinematics of pass 1; the tangent is assembled by rows the same way.
+#include "physics/mechanics.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <variant>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "core/error.hpp"
+
+namespace ppm::physics {
+
+namespace {
+
+enum class Kind : std::uint8_t { small, neo_hookean, ordinary, spring };
+
+/// Per-material constants resolved once.
+struct MaterialConstants {
+  bool ordinary = false;
+  material::StrainMeasure strain = material::StrainMeasure::small;
+  material::Influence influence = material::Influence::constant;
+  double lambda = 0.0;             ///< 3D Lame lambda = K - 2G/3
+  double mu = 0.0;                 ///< G
+  double k_dim = 0.0;              ///< K (3D), kappa = K + G/3 (2D)
+  double beta = 0.0;               ///< 15 (3D), 8 (2D)
+  double c = 0.0;                  ///< bond micromodulus
+  double gs = 0.0;                 ///< G_s
+  std::array<double, 9> sigma0{};  ///< dim x dim row-major, symmetrized
+  double p0 = 0.0;                 ///< tr(sigma0) / dim
+};
+
+inline int thread_id() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+template <int D>
+inline double dot(const double* a, const double* b) {
+  double s = 0.0;
+  for (int k = 0; k < D; ++k) s += a[k] * b[k];
+  return s;
+}
+
+/// y = M x for a row-major D x D matrix.
+template <int D>
+inline void matvec(const double* m, const double* x, double* y) {
+  for (int a = 0; a < D; ++a) y[a] = dot<D>(m + a * D, x);
+}
+
+/// Small-strain law: P = sigma0 + lambda tr(eps) 1 + 2 mu eps, W = sigma0:eps +
+/// lambda/2 tr(eps)^2 + mu eps:eps; A_apqs = dP_ap / dF_qs.
+template <int D>
+void small_strain_law(const MaterialConstants& m, const double* f, double* p, double* a,
+                      double* w) {
+  double eps[D * D];
+  for (int x = 0; x < D; ++x) {
+    for (int y = 0; y < D; ++y) {
+      eps[x * D + y] = 0.5 * (f[x * D + y] + f[y * D + x]) - (x == y ? 1.0 : 0.0);
+    }
+  }
+  double tr = 0.0;
+  for (int x = 0; x < D; ++x) tr += eps[x * D + x];
+  double energy = 0.5 * m.lambda * tr * tr;
+  for (int x = 0; x < D; ++x) {
+    for (int y = 0; y < D; ++y) {
+      const double e = eps[x * D + y];
+      p[x * D + y] = m.sigma0[x * D + y] + 2.0 * m.mu * e + (x == y ? m.lambda * tr : 0.0);
+      energy += m.mu * e * e + m.sigma0[x * D + y] * e;
+    }
+  }
+  if (w) *w = energy;
+  if (a) {
+    for (int i = 0; i < D; ++i)
+      for (int pp = 0; pp < D; ++pp)
+        for (int q = 0; q < D; ++q)
+          for (int s = 0; s < D; ++s) {
+            double v = 0.0;
+            if (i == pp && q == s) v += m.lambda;
+            if (i == q && pp == s) v += m.mu;
+            if (i == s && pp == q) v += m.mu;
+            a[((i * D + pp) * D + q) * D + s] = v;
+          }
+  }
+}
+
+/// Neo-Hookean law (header comment) with the water factor wt = J F^-T and, when aw is
+/// given, aw = sp d(J F^-T)/dF. Returns false when J <= 0.
+template <int D>
+bool neo_hookean_law(const MaterialConstants& m, const double* f, double sp, double* p, double* a,
+                     double* w, double* wt, double* aw) {
+  using Mat = Eigen::Matrix<double, D, D, Eigen::RowMajor>;
+  const Eigen::Map<const Mat> fm(f);
+  const double j = fm.determinant();
+  if (!(j > 0.0)) return false;
+  const Mat fit = fm.inverse().transpose();
+  const double lnj = std::log(j);
+  const Mat s0 = Eigen::Map<const Mat>(m.sigma0.data());
+  Eigen::Map<Mat> pm(p);
+  pm = m.mu * fm + (m.lambda * lnj - m.mu) * fit + fm * s0;
+  if (w) {
+    const Mat c = fm.transpose() * fm;
+    const Mat e = 0.5 * (c - Mat::Identity());
+    *w = 0.5 * m.mu * (c.trace() - D) - m.mu * lnj + 0.5 * m.lambda * lnj * lnj +
+         (s0.array() * e.array()).sum();
+  }
+  if (wt) {
+    Eigen::Map<Mat> wm(wt);
+    wm = j * fit;
+  }
+  if (a) {
+    const double b = m.lambda * lnj - m.mu;
+    for (int i = 0; i < D; ++i)
+      for (int pp = 0; pp < D; ++pp)
+        for (int q = 0; q < D; ++q)
+          for (int s = 0; s < D; ++s) {
+            double v = m.lambda * fit(q, s) * fit(i, pp) - b * fit(i, s) * fit(q, pp);
+            if (i == q) v += m.sigma0[s * D + pp];
+            if (i == q && pp == s) v += m.mu;
+            a[((i * D + pp) * D + q) * D + s] = v;
+          }
+  }
+  if (aw) {
+    for (int i = 0; i < D; ++i)
+      for (int pp = 0; pp < D; ++pp)
+        for (int q = 0; q < D; ++q)
+          for (int s = 0; s < D; ++s) {
+            aw[((i * D + pp) * D + q) * D + s] =
+                sp * j * (fit(i, pp) * fit(q, s) - fit(i, s) * fit(q, pp));
+          }
+  }
+  return true;
+}
+
+}  // namespace
+
+struct Mechanics::Impl {
+  const discretization::Points& pts;
+  const discretization::Family& fam;
+  std::vector<MaterialConstants> mats;
+  std::vector<std::int32_t> mat_of;
+  MechanicsOptions opt;
+  discretization::FamilyOptions fam_opt;  ///< resolved periods
+  int dim = 2;
+  Index n = 0;
+  Index nb = 0;
+  int nt = 1;
+  double horizon_volume = 0.0;
+
+  // Per bond, fixed.
+  std::vector<double> xi;     ///< [nb*dim]
+  std::vector<double> len;    ///< [nb] |xi|
+  std::vector<double> omega;  ///< [nb]
+  // Per point, fixed.
+  std::vector<double> omega0;  ///< [n] sum over all bonds of omega V_j (8)
+  std::vector<double> m0;      ///< [n] sum over all bonds of omega |xi|^2 V_j
+  std::vector<double> hw_raw;  ///< [n*dim] sum over all bonds of omega V_j xi
+
+  // Bond state (update_bonds).
+  std::vector<std::uint8_t> broken;    ///< [nb]
+  std::vector<double> wk;              ///< [nb*dim] rho omega K^-1 xi (0 at degenerate points)
+  std::vector<double> kinv;            ///< [n*dim*dim] (0 at degenerate points)
+  std::vector<double> kinv_w;          ///< [n*dim*dim] shape-tensor inverse of the water force
+  std::vector<double> h;               ///< [n*dim] sum_j V_j wk_b (= -g_ii)
+  std::vector<double> hw;              ///< [n*dim] kinv_w sum_j omega V_j xi (all bonds)
+  std::vector<double> z;               ///< [n*dim] sum_j rho omega V_j xi
+  std::vector<double> wsum;            ///< [n] sum_j rho omega V_j
+  std::vector<double> mv;              ///< [n] m_v = sum_j rho omega |xi|^2 V_j (20)
+  std::vector<double> stab;            ///< [n] s_i
+  std::vector<double> spring_k;        ///< [n] k_i
+  std::vector<Kind> kind;              ///< [n]
+  std::vector<std::uint8_t> shape_ok;  ///< [n]
+  DegeneratePoints degenerate;
+
+  // Per-call scratch (allocated once; makes concurrent calls on one object unsafe).
+  mutable std::vector<double> fm;            ///< [n*dim*dim] F
+  mutable std::vector<double> pm;            ///< [n*dim*dim] P
+  mutable std::vector<double> wt;            ///< [n*dim*dim] water factor W
+  mutable std::vector<double> am;            ///< [n*dim^4] dP/dF
+  mutable std::vector<double> awm;           ///< [n*dim^4] (S p) dW/dF
+  mutable std::vector<std::uint8_t> has_aw;  ///< [n]
+  mutable std::vector<double> theta;         ///< [n]
+  mutable std::vector<double> zord;          ///< [n*dim] sum_j rho omega V_j |xi| n_ij
+  mutable std::vector<double> bn;            ///< [nb*dim] Y/|Y| (ordinary points)
+  mutable std::vector<double> by;            ///< [nb] |Y|
+  mutable std::vector<double> be;            ///< [nb] e
+  mutable std::vector<double> sp;            ///< [n] S p
+  mutable std::vector<double> wpoint;        ///< [n] energy density
+  bool any_ordinary = false;
+
+  // Tangent pattern (built lazily, once).
+  mutable bool have_pattern = false;
+  mutable linalg::CsrMatrix pattern;
+  mutable std::vector<Index> adj_off, adj;
+  mutable Index max_adj = 0;
+  mutable std::vector<std::vector<Index>> slot;
+  mutable std::vector<std::vector<double>> rowbuf;
+
+  Impl(const discretization::Points& p, const discretization::Family& f,
+       std::vector<MechanicsMaterial> materials, std::vector<std::int32_t> mop, MechanicsOptions o);
+
+  template <int D>
+  void update_point(Index i);
+  void update_all();
+  void set_water(const WaterLoad& water) const;
+  template <int D>
+  void compute_f(Index i, const double* u, double* f) const;
+  template <int D>
+  void evaluate(const double* u, bool tangent, bool all_f) const;
+  template <int D>
+  void bond_state(Index k, Index b, const double* eta, double* teff, double* tw) const;
+  template <int D>
+  void force(const double* u, double* f) const;
+  template <int D>
+  void pair_forces(const double* u, bool total, double* out) const;
+  template <int D>
+  void energy(const double* u, double* w) const;
+  template <int D>
+  void tangent_rows(linalg::CsrMatrix& k) const;
+  template <int D>
+  void own_tangent(Index i, double fac, double* buf, const Index* slot_of) const;
+  template <int D>
+  void neighbor_tangent(Index j, Index r, double fac, double* buf, const Index* slot_of) const;
+  void build_pattern() const;
+
+  double ordinary_t(Index k, Index b, double e) const {
+    const MaterialConstants& m = mats[mat_of[k]];
+    const double rw = (1.0 - broken[b]) * omega[b];
+    const double mvk = mv[k];
+    if (rw == 0.0 || !(mvk > 0.0)) return 0.0;
+    const double alpha = m.beta * m.mu / mvk;
+    const double kp = dim * m.k_dim / mvk - alpha / dim;
+    return rw * (alpha * e + kp * len[b] * theta[k] + m.p0 * dim * len[b] / mvk);
+  }
+};
+
+Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Family& f,
+                      std::vector<MechanicsMaterial> materials, std::vector<std::int32_t> mop,
+                      MechanicsOptions o)
+    : pts(p), fam(f), mat_of(std::move(mop)), opt(o) {
+  dim = pts.dim;
+  if (!valid_dimension(dim)) {
+    throw InputError("", "mechanics: dimension must be 2 or 3, got " + std::to_string(dim));
+  }
+  n = pts.size();
+  if (fam.num_points() != n) throw InputError("", "mechanics: family and points differ in size");
+  nb = fam.num_bonds();
+  if (static_cast<Index>(fam.reverse.size()) != nb) {
+    throw InputError("", "mechanics: family has no reverse-bond index");
+  }
+  if (static_cast<Index>(mat_of.size()) != n) {
+    throw InputError("", "mechanics: material_of_point must have one entry per point");
+  }
+  if (materials.empty()) throw InputError("", "mechanics: no material");
+  for (const auto id : mat_of) {
+    if (id < 0 || id >= static_cast<std::int32_t>(materials.size())) {
+      throw InputError("", "mechanics: material index " + std::to_string(id) + " out of range");
+    }
+  }
+  if (!(opt.horizon > 0.0)) throw InputError("", "mechanics: horizon must be positive");
+  nt = std::max(1, opt.threads);
+  fam_opt = discretization::resolved_options(pts, opt.family);
+  const double delta = opt.horizon;
+  horizon_volume = dim == 2 ? std::numbers::pi * delta * delta
+                            : 4.0 / 3.0 * std::numbers::pi * delta * delta * delta;
+
+  for (const MechanicsMaterial& mm : materials) {
+    MaterialConstants c;
+    const material::ElasticModuli* mod = nullptr;
+    if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&mm.model)) {
+      c.ordinary = false;
+      c.strain = ce->strain;
+      c.influence = ce->influence;
+      c.gs = ce->stabilization;
+      mod = &ce->moduli;
+    } else {
+      const auto& oe = std::get<material::OrdinaryElastic>(mm.model);
+      c.ordinary = true;
+      c.influence = oe.influence;
+      mod = &oe.moduli;
+      any_ordinary = true;
+    }
+    c.lambda = mod->lame_lambda();
+    c.mu = mod->shear;
+    c.k_dim = dim == 3 ? mod->bulk : mod->plane_strain_bulk();
+    c.beta = dim == 3 ? 15.0 : 8.0;
+    c.c = material::micromodulus(*mod, dim, delta);
+    double tr = 0.0;
+    for (int a = 0; a < dim; ++a) {
+      for (int b = 0; b < dim; ++b) {
+        c.sigma0[a * dim + b] =
+            0.5 * (mm.initial_stress[a * dim + b] + mm.initial_stress[b * dim + a]);
+      }
+      tr += mm.initial_stress[a * dim + a];
+    }
+    c.p0 = tr / dim;
+    mats.push_back(c);
+  }
+
+  xi.resize(nb * dim);
+  len.resize(nb);
+  omega.resize(nb);
+  omega0.assign(n, 0.0);
+  m0.assign(n, 0.0);
+  hw_raw.assign(n * dim, 0.0);
+  const double* vol = pts.volume.data();
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    double w0 = 0.0, mm0 = 0.0;
+    double hr[3] = {0.0, 0.0, 0.0};
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      double* x = xi.data() + b * dim;
+      discretization::bond_vector(pts, fam_opt, i, j, x);
+      double l2 = 0.0;
+      for (int a = 0; a < dim; ++a) l2 += x[a] * x[a];
+      len[b] = std::sqrt(l2);
+      omega[b] = material::influence(m.influence, len[b], delta);
+      w0 += omega[b] * vol[j];
+      mm0 += omega[b] * l2 * vol[j];
+      for (int a = 0; a < dim; ++a) hr[a] += omega[b] * vol[j] * x[a];
+    }
+    omega0[i] = w0;
+    m0[i] = mm0;
+    for (int a = 0; a < dim; ++a) hw_raw[i * dim + a] = hr[a];
+  }
+
+  const Index d2 = static_cast<Index>(dim) * dim;
+  wk.assign(nb * dim, 0.0);
+  kinv.assign(n * d2, 0.0);
+  kinv_w.assign(n * d2, 0.0);
+  h.assign(n * dim, 0.0);
+  hw.assign(n * dim, 0.0);
+  z.assign(n * dim, 0.0);
+  wsum.assign(n, 0.0);
+  mv.assign(n, 0.0);
+  stab.assign(n, 0.0);
+  spring_k.assign(n, 0.0);
+  kind.assign(n, Kind::small);
+  shape_ok.assign(n, 0);
+  fm.assign(n * d2, 0.0);
+  pm.assign(n * d2, 0.0);
+  wt.assign(n * d2, 0.0);
+  has_aw.assign(n, 0);
+  theta.assign(n, 0.0);
+  sp.assign(n, 0.0);
+  wpoint.assign(n, 0.0);
+  if (any_ordinary) {
+    zord.assign(n * dim, 0.0);
+    bn.assign(nb * dim, 0.0);
+    by.assign(nb, 0.0);
+    be.assign(nb, 0.0);
+  }
+  broken.assign(nb, 0);
+  if (static_cast<Index>(fam.precut.size()) == nb) broken = fam.precut;
+  update_all();
+}
+
+template <int D>
+void Mechanics::Impl::update_point(Index i) {
+  const MaterialConstants& m = mats[mat_of[i]];
+  const double* vol = pts.volume.data();
+  using Mat = Eigen::Matrix<double, D, D>;
+  Mat k = Mat::Zero();
+  double zz[D] = {};
+  double ws = 0.0, mvv = 0.0;
+  int unbroken = 0;
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    if (broken[b]) continue;
+    const Index j = fam.neighbors[b];
+    const double* x = xi.data() + b * D;
+    const double wv = omega[b] * vol[j];
+    for (int a = 0; a < D; ++a)
+      for (int c = 0; c < D; ++c) k(a, c) += wv * x[a] * x[c];
+    for (int a = 0; a < D; ++a) zz[a] += wv * x[a];
+    ws += wv;
+    mvv += wv * len[b] * len[b];
+    ++unbroken;
+  }
+  bool ok = unbroken >= D;
+  if (ok) {
+    Eigen::SelfAdjointEigenSolver<Mat> es;
+    es.computeDirect(k, Eigen::EigenvaluesOnly);
+    const double lmax = es.eigenvalues()(D - 1);
+    const double lmin = es.eigenvalues()(0);
+    ok = lmax > 0.0 && std::isfinite(lmax) && lmin >= opt.shape_rcond_min * lmax;
+  }
+  shape_ok[i] = ok ? 1 : 0;
+  double* ki = kinv.data() + i * D * D;
+  double* kw = kinv_w.data() + i * D * D;
+  if (ok) {
+    const Mat inv = k.inverse();
+    for (int a = 0; a < D; ++a)
+      for (int c = 0; c < D; ++c) ki[a * D + c] = 0.5 * (inv(a, c) + inv(c, a));
+    std::copy(ki, ki + D * D, kw);
+  } else {
+    std::fill(ki, ki + D * D, 0.0);
+    std::fill(kw, kw + D * D, 0.0);
+    if (m0[i] > 0.0) {
+      for (int a = 0; a < D; ++a) kw[a * D + a] = D / m0[i];
+    }
+  }
+  double hh[D] = {};
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    double* g = wk.data() + b * D;
+    if (broken[b] || !ok) {
+      for (int a = 0; a < D; ++a) g[a] = 0.0;
+      continue;
+    }
+    matvec<D>(ki, xi.data() + b * D, g);
+    const double vj = vol[fam.neighbors[b]];
+    for (int a = 0; a < D; ++a) {
+      g[a] *= omega[b];
+      hh[a] += vj * g[a];
+    }
+  }
+  for (int a = 0; a < D; ++a) {
+    h[i * D + a] = hh[a];
+    z[i * D + a] = zz[a];
+  }
+  matvec<D>(kw, hw_raw.data() + i * D, hw.data() + i * D);
+  wsum[i] = ws;
+  mv[i] = mvv;
+  const double wbar0 = omega0[i] / horizon_volume;
+  stab[i] = wbar0 > 0.0 ? m.gs * (m.c / opt.horizon) / wbar0 : 0.0;
+  spring_k[i] = wbar0 > 0.0 ? 0.5 * m.c / wbar0 : 0.0;
+  if (m.ordinary) {
+    kind[i] = Kind::ordinary;
+  } else if (!ok) {
+    kind[i] = Kind::spring;
+  } else {
+    kind[i] = m.strain == material::StrainMeasure::neo_hookean ? Kind::neo_hookean : Kind::small;
+  }
+}
+
+void Mechanics::Impl::update_all() {
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    if (dim == 2) {
+      update_point<2>(i);
+    } else {
+      update_point<3>(i);
+    }
+  }
+  degenerate.points.clear();
+  for (Index i = 0; i < n; ++i) {
+    if (!shape_ok[i]) degenerate.points.push_back(i);
+  }
+}
+
+void Mechanics::Impl::set_water(const WaterLoad& water) const {
+  if (water.saturation_pressure.empty()) {
+    std::fill(sp.begin(), sp.end(), 0.0);
+    return;
+  }
+  if (static_cast<Index>(water.saturation_pressure.size()) != n) {
+    throw InputError("", "mechanics: water load must have one value per point");
+  }
+  std::copy(water.saturation_pressure.begin(), water.saturation_pressure.end(), sp.begin());
+}
+
+template <int D>
+void Mechanics::Impl::compute_f(Index i, const double* u, double* f) const {
+  for (int a = 0; a < D; ++a)
+    for (int c = 0; c < D; ++c) f[a * D + c] = a == c ? 1.0 : 0.0;
+  if (!shape_ok[i]) return;
+  const double* vol = pts.volume.data();
+  const double* ui = u + i * D;
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    if (broken[b]) continue;
+    const Index j = fam.neighbors[b];
+    const double* uj = u + j * D;
+    const double* g = wk.data() + b * D;
+    const double vj = vol[j];
+    for (int a = 0; a < D; ++a) {
+      const double eta = (uj[a] - ui[a]) * vj;
+      for (int c = 0; c < D; ++c) f[a * D + c] += eta * g[c];
+    }
+  }
+}
+
+// Pass 1: per-point kinematics and stress (F, P, dP/dF, water factor; theta for LPS).
+template <int D>
+void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const {
+  constexpr int D2 = D * D;
+  constexpr int D4 = D2 * D2;
+  if (tangent && am.empty()) {
+    am.assign(n * D4, 0.0);
+    awm.assign(n * D4, 0.0);
+  }
+  std::atomic<Index> bad{-1};
+  const double* vol = pts.volume.data();
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    double* f = fm.data() + i * D2;
+    double* p = pm.data() + i * D2;
+    double* w = wt.data() + i * D2;
+    double* a = tangent ? am.data() + i * D4 : nullptr;
+    double* aw = tangent ? awm.data() + i * D4 : nullptr;
+    has_aw[i] = 0;
+    for (int x = 0; x < D2; ++x) w[x] = (x % (D + 1) == 0) ? 1.0 : 0.0;
+    switch (kind[i]) {
+      case Kind::small:
+        compute_f<D>(i, u, f);
+        small_strain_law<D>(m, f, p, a, nullptr);
+        break;
+      case Kind::neo_hookean: {
+        compute_f<D>(i, u, f);
+        const bool water = sp[i] != 0.0;
+        if (!neo_hookean_law<D>(m, f, sp[i], p, a, nullptr, w, water ? aw : nullptr)) {
+          bad.store(i);
+          std::fill(p, p + D2, 0.0);
+          if (a) std::fill(a, a + D4, 0.0);
+        }
+        has_aw[i] = (water && tangent) ? 1 : 0;
+        break;
+      }
+      case Kind::ordinary: {
+        if (all_f) {
+          compute_f<D>(i, u, f);
+        }
+        const double* ui = u + i * D;
+        double th = 0.0;
+        double zo[D] = {};
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          const Index j = fam.neighbors[b];
+          const double* x = xi.data() + b * D;
+          const double* uj = u + j * D;
+          double eta[D], yv[D];
+          for (int c = 0; c < D; ++c) {
+            eta[c] = uj[c] - ui[c];
+            yv[c] = x[c] + eta[c];
+          }
+          const double y = std::sqrt(dot<D>(yv, yv));
+          // e = |Y| - |xi| without cancellation.
+          const double e = (2.0 * dot<D>(x, eta) + dot<D>(eta, eta)) / (y + len[b]);
+          double* nv = bn.data() + b * D;
+          for (int c = 0; c < D; ++c) nv[c] = y > 0.0 ? yv[c] / y : x[c] / len[b];
+          by[b] = y;
+          be[b] = e;
+          if (broken[b]) continue;
+          const double wv = omega[b] * vol[j];
+          th += wv * len[b] * e;
+          for (int c = 0; c < D; ++c) zo[c] += wv * len[b] * nv[c];
+        }
+        theta[i] = mv[i] > 0.0 ? D * th / mv[i] : 0.0;
+        for (int c = 0; c < D; ++c) zord[i * D + c] = zo[c];
+        if (all_f) {
+          if (shape_ok[i]) {
+            small_strain_law<D>(m, f, p, nullptr, nullptr);
+          } else {
+            std::fill(p, p + D2, 0.0);
+          }
+        }
+        break;
+      }
+      case Kind::spring:
+        compute_f<D>(i, u, f);
+        std::fill(p, p + D2, 0.0);
+        break;
+    }
+  }
+  if (bad.load() >= 0) {
+    throw NumericalError("mechanics: det F <= 0 at point " + std::to_string(bad.load()) +
+                         " (neo-Hookean)");
+  }
+}
+
+// Force state of point k on its bond b (k -> l) at eta = u_l - u_k: effective part teff
+// and the water part tw = S T_w (total T = teff - tw). Needs pass 1.
+template <int D>
+void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* teff,
+                                 double* tw) const {
+  const double* x = xi.data() + b * D;
+  const double rw = (1.0 - broken[b]) * omega[b];
+  const double spk = sp[k];
+  switch (kind[k]) {
+    case Kind::small:
+    case Kind::neo_hookean: {
+      double a[D], pa[D], fx[D];
+      matvec<D>(kinv.data() + k * D * D, x, a);
+      if (rw != 0.0) {
+        matvec<D>(pm.data() + k * D * D, a, pa);
+        matvec<D>(fm.data() + k * D * D, x, fx);
+        const double s = stab[k];
+        for (int c = 0; c < D; ++c) teff[c] = rw * (pa[c] + s * (x[c] + eta[c] - fx[c]));
+      } else {
+        for (int c = 0; c < D; ++c) teff[c] = 0.0;
+      }
+      if (spk != 0.0) {
+        double wa[D];
+        matvec<D>(wt.data() + k * D * D, a, wa);
+        for (int c = 0; c < D; ++c) tw[c] = omega[b] * spk * wa[c];
+      } else {
+        for (int c = 0; c < D; ++c) tw[c] = 0.0;
+      }
+      return;
+    }
+    case Kind::ordinary: {
+      if (rw != 0.0) {
+        double yv[D];
+        for (int c = 0; c < D; ++c) yv[c] = x[c] + eta[c];
+        const double y = std::sqrt(dot<D>(yv, yv));
+        const double e = (2.0 * dot<D>(x, eta) + dot<D>(eta, eta)) / (y + len[b]);
+        const double t = ordinary_t(k, b, e);
+        for (int c = 0; c < D; ++c) teff[c] = t * (y > 0.0 ? yv[c] / y : x[c] / len[b]);
+      } else {
+        for (int c = 0; c < D; ++c) teff[c] = 0.0;
+      }
+      break;
+    }
+    case Kind::spring: {
+      const double l = len[b];
+      const double coef = rw * spring_k[k] * dot<D>(x, eta) / (l * l * l);
+      for (int c = 0; c < D; ++c) teff[c] = coef * x[c];
+      break;
+    }
+  }
+  if (spk != 0.0) {
+    double a[D];
+    matvec<D>(kinv_w.data() + k * D * D, x, a);
+    for (int c = 0; c < D; ++c) tw[c] = omega[b] * spk * a[c];
+  } else {
+    for (int c = 0; c < D; ++c) tw[c] = 0.0;
+  }
+}
+
+// Pass 2: f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>).
+template <int D>
+void Mechanics::Impl::force(const double* u, double* f) const {
+  const double* vol = pts.volume.data();
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double acc[D] = {};
+    const double* ui = u + i * D;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      const Index r = fam.reverse[b];
+      const double* uj = u + j * D;
+      double eta[D], meta[D], te[D], tw[D], re[D], rw[D];
+      for (int c = 0; c < D; ++c) {
+        eta[c] = uj[c] - ui[c];
+        meta[c] = -eta[c];
+      }
+      bond_state<D>(i, b, eta, te, tw);
+      bond_state<D>(j, r, meta, re, rw);
+      const double vj = vol[j];
+      for (int c = 0; c < D; ++c) acc[c] += vj * ((te[c] - tw[c]) - (re[c] - rw[c]));
+    }
+    for (int c = 0; c < D; ++c) f[i * D + c] = -vol[i] * acc[c];
+  }
+}
+
+template <int D>
+void Mechanics::Impl::pair_forces(const double* u, bool total, double* out) const {
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const double* ui = u + i * D;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      const Index r = fam.reverse[b];
+      const double* uj = u + j * D;
+      double eta[D], meta[D], te[D], tw[D], re[D], rw[D];
+      for (int c = 0; c < D; ++c) {
+        eta[c] = uj[c] - ui[c];
+        meta[c] = -eta[c];
+      }
+      bond_state<D>(i, b, eta, te, tw);
+      bond_state<D>(j, r, meta, re, rw);
+      for (int c = 0; c < D; ++c) {
+        out[b * D + c] = total ? (te[c] - tw[c]) - (re[c] - rw[c]) : te[c] - re[c];
+      }
+    }
+  }
+}
+
+template <int D>
+void Mechanics::Impl::energy(const double* u, double* w) const {
+  const double* vol = pts.volume.data();
+  std::atomic<Index> bad{-1};
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    const double* ui = u + i * D;
+    double wi = 0.0;
+    switch (kind[i]) {
+      case Kind::small:
+      case Kind::neo_hookean: {
+        const double* f = fm.data() + i * D * D;
+        double p[D * D];
+        if (kind[i] == Kind::small) {
+          small_strain_law<D>(m, f, p, nullptr, &wi);
+        } else if (!neo_hookean_law<D>(m, f, 0.0, p, nullptr, &wi, nullptr, nullptr)) {
+          bad.store(i);
+        }
+        double ws = 0.0;
+        const double s = stab[i];
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          if (broken[b]) continue;
+          const Index j = fam.neighbors[b];
+          const double* x = xi.data() + b * D;
+          const double* uj = u + j * D;
+          double fx[D];
+          matvec<D>(f, x, fx);
+          double r2 = 0.0;
+          for (int c = 0; c < D; ++c) {
+            const double rr = x[c] + uj[c] - ui[c] - fx[c];
+            r2 += rr * rr;
+          }
+          ws += omega[b] * r2 * vol[j];
+        }
+        wi += 0.5 * s * ws;
+        break;
+      }
+      case Kind::ordinary: {
+        const double mvi = mv[i];
+        if (!(mvi > 0.0)) break;
+        const double th = theta[i];
+        const double alpha = m.beta * m.mu / mvi;
+        double sd = 0.0;
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          if (broken[b]) continue;
+          const double ed = be[b] - th * len[b] / D;
+          sd += omega[b] * ed * ed * vol[fam.neighbors[b]];
+        }
+        wi = 0.5 * m.k_dim * th * th + 0.5 * alpha * sd + m.p0 * th;
+        break;
+      }
+      case Kind::spring: {
+        double ss = 0.0;
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          if (broken[b]) continue;
+          const Index j = fam.neighbors[b];
+          const double* x = xi.data() + b * D;
+          const double* uj = u + j * D;
+          double s = 0.0;
+          for (int c = 0; c < D; ++c) s += x[c] * (uj[c] - ui[c]);
+          const double l = len[b];
+          ss += omega[b] * s * s / (l * l * l) * vol[j];
+        }
+        wi = 0.5 * spring_k[i] * ss;
+        break;
+      }
+    }
+    w[i] = wi;
+  }
+  if (bad.load() >= 0) {
+    throw NumericalError("mechanics: det F <= 0 at point " + std::to_string(bad.load()) +
+                         " (neo-Hookean)");
+  }
+}
+
+// Adds fac * sum_j V_j dT_i<ij>/du_b to block b of row i, for b in the closed family of i
+// (the own-state part of row i; fac = -V_i). The stress part collapses over j:
+// sum_j V_j rho omega A:(K^-1 xi_ij, G_b) = A:(h_i, G_b), and the water part to
+// (S p) W':(hw_i, G_b).
+template <int D>
+void Mechanics::Impl::own_tangent(Index i, double fac, double* buf, const Index* slot_of) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  auto blk = [&](Index p) { return buf + slot_of[p] * D2; };
+  switch (kind[i]) {
+    case Kind::small:
+    case Kind::neo_hookean: {
+      const double* a = am.data() + i * D2 * D2;
+      const double* hi = h.data() + i * D;
+      double bt[D * D * D];  // bt[(x*D + q)*D + s] = fac sum_p A_xpqs h_p - Aw_xpqs hw_p
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q)
+          for (int s = 0; s < D; ++s) {
+            double v = 0.0;
+            for (int p = 0; p < D; ++p) v += a[((x * D + p) * D + q) * D + s] * hi[p];
+            bt[(x * D + q) * D + s] = fac * v;
+          }
+      if (has_aw[i]) {
+        const double* aw = awm.data() + i * D2 * D2;
+        const double* hwi = hw.data() + i * D;
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q)
+            for (int s = 0; s < D; ++s) {
+              double v = 0.0;
+              for (int p = 0; p < D; ++p) v += aw[((x * D + p) * D + q) * D + s] * hwi[p];
+              bt[(x * D + q) * D + s] -= fac * v;
+            }
+      }
+      const double s = fac * stab[i];
+      const double* zi = z.data() + i * D;
+      auto add = [&](double* kb, const double* g, double diag) {
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q) {
+            const double* row = bt + (x * D + q) * D;
+            kb[x * D + q] += dot<D>(row, g);
+          }
+        for (int x = 0; x < D; ++x) kb[x * D + x] += diag;
+      };
+      double g[D];
+      for (int c = 0; c < D; ++c) g[c] = -hi[c];
+      add(blk(i), g, s * (-wsum[i] - dot<D>(g, zi)));
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double vj = vol[j];
+        const double* w = wk.data() + b * D;
+        for (int c = 0; c < D; ++c) g[c] = vj * w[c];
+        add(blk(j), g, s * (vj * omega[b] - dot<D>(g, zi)));
+      }
+      return;
+    }
+    case Kind::ordinary: {
+      const double mvi = mv[i];
+      if (!(mvi > 0.0)) return;
+      const MaterialConstants& m = mats[mat_of[i]];
+      const double alpha = m.beta * m.mu / mvi;
+      const double kp = D * m.k_dim / mvi - alpha / D;
+      const double* zo = zord.data() + i * D;
+      double* ki = blk(i);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double vj = vol[j];
+        const double* nv = bn.data() + b * D;
+        const double t = ordinary_t(i, b, be[b]);
+        const double rw = omega[b];
+        const double c1 = fac * vj * rw * alpha;
+        const double c2 = by[b] > 0.0 ? fac * vj * t / by[b] : 0.0;
+        const double qc = fac * kp * D / mvi * rw * len[b] * vj;
+        double* kj = blk(j);
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q) {
+            const double nn = nv[x] * nv[q];
+            const double sv = c1 * nn + c2 * ((x == q ? 1.0 : 0.0) - nn);
+            kj[x * D + q] += sv + qc * zo[x] * nv[q];
+            ki[x * D + q] -= sv;
+          }
+      }
+      const double qs = -fac * kp * D / mvi;
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q) ki[x * D + q] += qs * zo[x] * zo[q];
+      return;
+    }
+    case Kind::spring: {
+      double* ki = blk(i);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double* x = xi.data() + b * D;
+        const double l = len[b];
+        const double c = fac * vol[j] * omega[b] * spring_k[i] / (l * l * l);
+        double* kj = blk(j);
+        for (int a = 0; a < D; ++a)
+          for (int q = 0; q < D; ++q) {
+            const double v = c * x[a] * x[q];
+            kj[a * D + q] += v;
+            ki[a * D + q] -= v;
+          }
+      }
+      return;
+    }
+  }
+}
+
+// Adds fac * dT_j<r>/du_b (r = j -> i) to block b of row i for b in the closed family of
+// j (the neighbour-state part of row i; fac = V_i V_j).
+template <int D>
+void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf,
+                                       const Index* slot_of) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  auto blk = [&](Index p) { return buf + slot_of[p] * D2; };
+  const Index i = fam.neighbors[r];
+  const double rw = (1.0 - broken[r]) * omega[r];
+  const double* xr = xi.data() + r * D;
+  switch (kind[j]) {
+    case Kind::small:
+    case Kind::neo_hookean: {
+      if (rw == 0.0 && !has_aw[j]) return;
+      const double* a = am.data() + j * D2 * D2;
+      double av[D];
+      matvec<D>(kinv.data() + j * D2, xr, av);
+      double bt[D * D * D];
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q)
+          for (int s = 0; s < D; ++s) {
+            double v = 0.0;
+            for (int p = 0; p < D; ++p) v += a[((x * D + p) * D + q) * D + s] * av[p];
+            bt[(x * D + q) * D + s] = fac * rw * v;
+          }
+      if (has_aw[j]) {
+        const double* aw = awm.data() + j * D2 * D2;
+        const double c = fac * omega[r];
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q)
+            for (int s = 0; s < D; ++s) {
+              double v = 0.0;
+              for (int p = 0; p < D; ++p) v += aw[((x * D + p) * D + q) * D + s] * av[p];
+              bt[(x * D + q) * D + s] -= c * v;
+            }
+      }
+      const double s = fac * rw * stab[j];
+      auto add = [&](double* kb, const double* g, double diag) {
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q) kb[x * D + q] += dot<D>(bt + (x * D + q) * D, g);
+        for (int x = 0; x < D; ++x) kb[x * D + x] += diag;
+      };
+      double g[D];
+      const double* hj = h.data() + j * D;
+      for (int c = 0; c < D; ++c) g[c] = -hj[c];
+      add(blk(j), g, s * (-1.0 - dot<D>(g, xr)));
+      for (Index d = fam.begin(j); d < fam.end(j); ++d) {
+        if (broken[d]) continue;
+        const Index b = fam.neighbors[d];
+        const double vb = vol[b];
+        const double* w = wk.data() + d * D;
+        for (int c = 0; c < D; ++c) g[c] = vb * w[c];
+        add(blk(b), g, s * ((d == r ? 1.0 : 0.0) - dot<D>(g, xr)));
+      }
+      return;
+    }
+    case Kind::ordinary: {
+      if (rw == 0.0) return;
+      const double mvj = mv[j];
+      if (!(mvj > 0.0)) return;
+      const MaterialConstants& m = mats[mat_of[j]];
+      const double alpha = m.beta * m.mu / mvj;
+      const double kp = D * m.k_dim / mvj - alpha / D;
+      const double* nr = bn.data() + r * D;
+      const double t = ordinary_t(j, r, be[r]);
+      const double c1 = fac * rw * alpha;
+      const double c2 = by[r] > 0.0 ? fac * t / by[r] : 0.0;
+      double* ki = blk(i);
+      double* kj = blk(j);
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q) {
+          const double nn = nr[x] * nr[q];
+          const double sv = c1 * nn + c2 * ((x == q ? 1.0 : 0.0) - nn);
+          ki[x * D + q] += sv;
+          kj[x * D + q] -= sv;
+        }
+      // theta part: fac rw kappa' |xi| n_r (x) dtheta_j/du_b.
+      double v[D];
+      const double cv = fac * rw * kp * len[r] * D / mvj;
+      for (int c = 0; c < D; ++c) v[c] = cv * nr[c];
+      const double* zo = zord.data() + j * D;
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q) kj[x * D + q] -= v[x] * zo[q];
+      for (Index d = fam.begin(j); d < fam.end(j); ++d) {
+        if (broken[d]) continue;
+        const Index b = fam.neighbors[d];
+        const double* nd = bn.data() + d * D;
+        const double qd = omega[d] * len[d] * vol[b];
+        double* kb = blk(b);
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q) kb[x * D + q] += qd * v[x] * nd[q];
+      }
+      return;
+    }
+    case Kind::spring: {
+      if (rw == 0.0) return;
+      const double l = len[r];
+      const double c = fac * rw * spring_k[j] / (l * l * l);
+      double* ki = blk(i);
+      double* kj = blk(j);
+      for (int a = 0; a < D; ++a)
+        for (int q = 0; q < D; ++q) {
+          const double v = c * xr[a] * xr[q];
+          ki[a * D + q] += v;
+          kj[a * D + q] -= v;
+        }
+      return;
+    }
+  }
+}
+
+void Mechanics::Impl::build_pattern() const {
+  if (have_pattern) return;
+  adj_off.assign(n + 1, 0);
+  std::vector<std::vector<Index>> mark(nt, std::vector<Index>(n, -1));
+  // Pass 1: count the points of {i} U H_i U (U_{j in H_i} H_j) (the 2-delta stencil).
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 64)
+  for (Index i = 0; i < n; ++i) {
+    Index* mk = mark[thread_id()].data();
+    Index count = 0;
+    auto visit = [&](Index p) {
+      if (mk[p] != i) {
+        mk[p] = i;
+        ++count;
+      }
+    };
+    visit(i);
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      visit(j);
+      for (Index d = fam.begin(j); d < fam.end(j); ++d) visit(fam.neighbors[d]);
+    }
+    adj_off[i + 1] = count;
+  }
+  for (Index i = 0; i < n; ++i) adj_off[i + 1] += adj_off[i];
+  adj.assign(adj_off[n], 0);
+  for (auto& mk : mark) std::fill(mk.begin(), mk.end(), -1);
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 64)
+  for (Index i = 0; i < n; ++i) {
+    Index* mk = mark[thread_id()].data();
+    Index pos = adj_off[i];
+    auto visit = [&](Index p) {
+      if (mk[p] != i) {
+        mk[p] = i;
+        adj[pos++] = p;
+      }
+    };
+    visit(i);
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      visit(j);
+      for (Index d = fam.begin(j); d < fam.end(j); ++d) visit(fam.neighbors[d]);
+    }
+    std::sort(adj.begin() + adj_off[i], adj.begin() + adj_off[i + 1]);
+  }
+  max_adj = 0;
+  for (Index i = 0; i < n; ++i) max_adj = std::max(max_adj, adj_off[i + 1] - adj_off[i]);
+  pattern = linalg::block_pattern(adj_off, adj, dim);
+  // The row assembly writes blocks by position: row (i, x) holds, for the s-th point of
+  // i's adjacency, the columns (adj[s], 0..dim-1) contiguously.
+  for (Index i = 0; i < n; ++i) {
+    for (int x = 0; x < dim; ++x) {
+      const Index row = i * dim + x;
+      if (pattern.row_ptr[row + 1] - pattern.row_ptr[row] != (adj_off[i + 1] - adj_off[i]) * dim ||
+          pattern.col[pattern.row_ptr[row]] != adj[adj_off[i]] * dim) {
+        throw NumericalError("mechanics: unexpected block pattern layout");
+      }
+    }
+  }
+  slot.assign(nt, std::vector<Index>(n, -1));
+  rowbuf.assign(nt, std::vector<double>(max_adj * dim * dim, 0.0));
+  have_pattern = true;
+}
+
+template <int D>
+void Mechanics::Impl::tangent_rows(linalg::CsrMatrix& k) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 16)
+  for (Index i = 0; i < n; ++i) {
+    const int t = thread_id();
+    Index* slot_of = slot[t].data();
+    double* buf = rowbuf[t].data();
+    const Index a0 = adj_off[i];
+    const Index na = adj_off[i + 1] - a0;
+    for (Index s = 0; s < na; ++s) slot_of[adj[a0 + s]] = s;
+    std::fill(buf, buf + na * D2, 0.0);
+    const double vi = vol[i];
+    own_tangent<D>(i, -vi, buf, slot_of);
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      neighbor_tangent<D>(j, fam.reverse[b], vi * vol[j], buf, slot_of);
+    }
+    for (int x = 0; x < D; ++x) {
+      double* out = k.val.data() + k.row_ptr[i * D + x];
+      for (Index s = 0; s < na; ++s)
+        for (int q = 0; q < D; ++q) out[s * D + q] = buf[s * D2 + x * D + q];
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+
+Mechanics::Mechanics(const discretization::Points& points, const discretization::Family& family,
+                     std::vector<MechanicsMaterial> materials,
+                     std::vector<std::int32_t> material_of_point, MechanicsOptions options)
+    : impl_(std::make_unique<Impl>(points, family, std::move(materials),
+                                   std::move(material_of_point), options)) {}
+
+Mechanics::~Mechanics() = default;
+Mechanics::Mechanics(Mechanics&&) noexcept = default;
+Mechanics& Mechanics::operator=(Mechanics&&) noexcept = default;
+
+int Mechanics::dim() const {
+  return impl_->dim;
+}
+Index Mechanics::num_points() const {
+  return impl_->n;
+}
+Index Mechanics::num_dofs() const {
+  return impl_->n * impl_->dim;
+}
+
+const DegeneratePoints& Mechanics::update_bonds(std::span<const std::uint8_t> broken) {
+  Impl& m = *impl_;
+  if (static_cast<Index>(broken.size()) != m.nb) {
+    throw InputError("", "mechanics: bond state must have one flag per bond");
+  }
+  for (Index b = 0; b < m.nb; ++b) m.broken[b] = broken[b] ? 1 : 0;
+  m.update_all();
+  return m.degenerate;
+}
+
+const DegeneratePoints& Mechanics::degenerate_points() const {
+  return impl_->degenerate;
+}
+
+namespace {
+void check_size(std::span<const double> s, Index n, const char* what) {
+  if (static_cast<Index>(s.size()) != n) {
+    throw InputError("", std::string("mechanics: ") + what + " has the wrong length");
+  }
+}
+void check_size(std::span<double> s, Index n, const char* what) {
+  if (static_cast<Index>(s.size()) != n) {
+    throw InputError("", std::string("mechanics: ") + what + " has the wrong length");
+  }
+}
+}  // namespace
+
+void Mechanics::internal_force(std::span<const double> u, const WaterLoad& water,
+                               std::span<double> f_int) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(f_int, num_dofs(), "f_int");
+  m.set_water(water);
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, false);
+    m.force<2>(u.data(), f_int.data());
+  } else {
+    m.evaluate<3>(u.data(), false, false);
+    m.force<3>(u.data(), f_int.data());
+  }
+}
+
+const linalg::CsrMatrix& Mechanics::tangent_pattern() const {
+  impl_->build_pattern();
+  return impl_->pattern;
+}
+
+void Mechanics::tangent(std::span<const double> u, const WaterLoad& water,
+                        linalg::CsrMatrix& k) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  m.build_pattern();
+  if (k.rows != m.pattern.rows || k.nnz() != m.pattern.nnz() ||
+      static_cast<Index>(k.val.size()) != m.pattern.nnz()) {
+    throw InputError("", "mechanics: tangent matrix does not have tangent_pattern()");
+  }
+  m.set_water(water);
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), true, false);
+    m.tangent_rows<2>(k);
+  } else {
+    m.evaluate<3>(u.data(), true, false);
+    m.tangent_rows<3>(k);
+  }
+}
+
+void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(out, m.nb * m.dim, "bond force output");
+  m.set_water(WaterLoad{});
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, false);
+    m.pair_forces<2>(u.data(), false, out.data());
+  } else {
+    m.evaluate<3>(u.data(), false, false);
+    m.pair_forces<3>(u.data(), false, out.data());
+  }
+}
+
+void Mechanics::bond_total_pair_forces(std::span<const double> u, const WaterLoad& water,
+                                       std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(out, m.nb * m.dim, "bond force output");
+  m.set_water(water);
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, false);
+    m.pair_forces<2>(u.data(), true, out.data());
+  } else {
+    m.evaluate<3>(u.data(), false, false);
+    m.pair_forces<3>(u.data(), true, out.data());
+  }
+}
+
+void Mechanics::energy_density(std::span<const double> u, std::span<double> w) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(w, m.n, "energy density output");
+  m.set_water(WaterLoad{});
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, false);
+    m.energy<2>(u.data(), w.data());
+  } else {
+    m.evaluate<3>(u.data(), false, false);
+    m.energy<3>(u.data(), w.data());
+  }
+}
+
+double Mechanics::stored_energy(std::span<const double> u) const {
+  const Impl& m = *impl_;
+  energy_density(u, m.wpoint);
+  // Serial sum in point order: deterministic for any thread count.
+  double e = 0.0;
+  for (Index i = 0; i < m.n; ++i) e += m.pts.volume[i] * m.wpoint[i];
+  return e;
+}
+
+void Mechanics::deformation_gradient(std::span<const double> u, std::span<double> f) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(f, m.n * m.dim * m.dim, "deformation gradient output");
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index i = 0; i < m.n; ++i) {
+    if (m.dim == 2) {
+      m.compute_f<2>(i, u.data(), f.data() + i * 4);
+    } else {
+      m.compute_f<3>(i, u.data(), f.data() + i * 9);
+    }
+  }
+}
+
+void Mechanics::stress(std::span<const double> u, std::span<double> p) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  const Index d2 = static_cast<Index>(m.dim) * m.dim;
+  check_size(p, m.n * d2, "stress output");
+  m.set_water(WaterLoad{});
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, true);
+  } else {
+    m.evaluate<3>(u.data(), false, true);
+  }
+  std::copy(m.pm.begin(), m.pm.end(), p.begin());
+}
+
+void Mechanics::dilatation(std::span<const double> u, std::span<double> theta) const {
+  const Impl& m = *impl_;
+  check_size(u, num_dofs(), "u");
+  check_size(theta, m.n, "dilatation output");
+  m.set_water(WaterLoad{});
+  if (m.dim == 2) {
+    m.evaluate<2>(u.data(), false, false);
+  } else {
+    m.evaluate<3>(u.data(), false, false);
+  }
+  for (Index i = 0; i < m.n; ++i) {
+    if (m.kind[i] == Kind::ordinary) {
+      theta[i] = m.theta[i];
+    } else if (m.kind[i] == Kind::spring) {
+      theta[i] = 0.0;
+    } else {
+      double tr = 0.0;
+      for (int a = 0; a < m.dim; ++a) tr += m.fm[i * m.dim * m.dim + a * (m.dim + 1)] - 1.0;
+      theta[i] = tr;
+    }
+  }
+}
+
+}  // namespace ppm::physics

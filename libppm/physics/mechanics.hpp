@@ -1,0 +1,134 @@
+// Internal force and tangent of the peridynamic skeleton: the correspondence model
+// (10), (11), (45) with the stabilization of design §6.1 and the ordinary model
+// (18)-(23), plus the water force of design §6.1 in the same kernel.
+//
+// Sign convention: internal_force() returns f_int = -sum_j (T_ij - T_ji) V_i V_j, the
+// force the skeleton exerts *against* deformation, so the static residual is
+// R = f_int - f_ext and the tangent K = d f_int / d u is symmetric positive
+// (semi)definite for the elastic models. Tension positive; pressure positive in
+// compression (design §6).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "discretization/family.hpp"
+#include "discretization/points.hpp"
+#include "linalg/csr_matrix.hpp"
+#include "material/elastic.hpp"
+
+namespace ppm::physics {
+
+/// Per-material data for the mechanics operator.
+struct MechanicsMaterial {
+  material::MechanicalModel model;
+  /// Initial effective stress sigma'_0 (Voigt-free, full dim x dim row-major) [Pa],
+  /// added to P: P = sigma'_0 + C : eps (small strain).
+  std::array<double, 9> initial_stress{};
+};
+
+struct MechanicsOptions {
+  double horizon = 0.0;                  ///< delta [m]
+  discretization::FamilyOptions family;  ///< periodicity (for bond vectors)
+  int threads = 1;
+  /// Reciprocal condition number of the shape tensor below which a point counts as
+  /// degenerate: its correspondence part is replaced by bond-based springs (reported).
+  double shape_rcond_min = 1e-6;
+};
+
+/// Water load on the skeleton (design §6.1): per point, S_r * p_w (the product the
+/// water force needs) [Pa]. Empty spans mean a dry scene.
+struct WaterLoad {
+  std::span<const double> saturation_pressure;  ///< [Pa] S_r p_w per point
+};
+
+/// Points whose shape tensor was degenerate at the last update_bonds().
+struct DegeneratePoints {
+  std::vector<Index> points;
+};
+
+/// The operator caches per-point kinematics between its two passes in scratch arrays
+/// allocated once, so concurrent calls on one object are not allowed (distinct objects
+/// are independent). Constitutive choices, the water kernel, the degenerate-point
+/// springs and the plane-strain constants are documented at the top of mechanics.cpp.
+class Mechanics {
+ public:
+  /// `material_of_point[i]` indexes `materials`. The operator keeps references to
+  /// points and family (they must outlive it).
+  Mechanics(const discretization::Points& points, const discretization::Family& family,
+            std::vector<MechanicsMaterial> materials, std::vector<std::int32_t> material_of_point,
+            MechanicsOptions options);
+  ~Mechanics();
+  Mechanics(Mechanics&&) noexcept;
+  Mechanics& operator=(Mechanics&&) noexcept;
+
+  int dim() const;
+  Index num_points() const;
+  Index num_dofs() const;  ///< N * dim
+
+  /// Sets the bond state (1 = broken, pre-cut included) and recomputes the per-point
+  /// shape tensors, m_v and omega_0 with the broken bonds removed. Returns the points
+  /// whose shape tensor became degenerate (handled, never NaN).
+  /// The constructor starts from broken = family.precut.
+  const DegeneratePoints& update_bonds(std::span<const std::uint8_t> broken);
+
+  /// Degenerate points of the current bond state.
+  const DegeneratePoints& degenerate_points() const;
+
+  /// f_int (length N*dim) at displacement u (length N*dim).
+  void internal_force(std::span<const double> u, const WaterLoad& water,
+                      std::span<double> f_int) const;
+
+  /// Fixed sparsity pattern of the tangent (2 delta stencil: point i couples to the
+  /// closed families of its neighbours, all bonds, broken included), values zero. Built
+  /// once, on first use.
+  const linalg::CsrMatrix& tangent_pattern() const;
+
+  /// K = d f_int / d u at u, written into `k` (which must have tangent_pattern()).
+  void tangent(std::span<const double> u, const WaterLoad& water, linalg::CsrMatrix& k) const;
+
+  /// Per bond b = (i -> j), the effective pair force (Tbar_ij - Tbar_ji) [N/m^6 * ...:
+  /// force density per unit volume squared] into out[b*dim + c]. This is the force
+  /// whose work on eta = u_j - u_i gives the bond energy density (36).
+  void bond_pair_forces(std::span<const double> u, std::span<double> out) const;
+
+  /// Same, for the total pair force (Tbar - S T_w) - (Tbar' - S' T_w') used by the
+  /// tensile-breakage rule (design §6.2).
+  void bond_total_pair_forces(std::span<const double> u, const WaterLoad& water,
+                              std::span<double> out) const;
+
+  /// Stored elastic energy E(u) [J] (per unit thickness in 2D), stabilization
+  /// included; its gradient is f_int for the hyperelastic models with no water load.
+  /// The initial stress enters as sigma0 : eps (small strain), sigma0 : E (Green-Lagrange,
+  /// neo-Hookean) and p0 theta (ordinary), so E(0) = 0.
+  double stored_energy(std::span<const double> u) const;
+
+  /// Nonlocal deformation gradient F (row-major dim x dim per point) at u. Points whose
+  /// shape tensor is degenerate get the identity.
+  void deformation_gradient(std::span<const double> u, std::span<double> f) const;
+
+  /// Effective first Piola-Kirchhoff stress P (row-major dim x dim per point) [Pa] of the
+  /// correspondence points at u (initial stress included, water excluded). Ordinary
+  /// points get the stress of the same moduli at their nonlocal F (small strain);
+  /// degenerate points get zero.
+  void stress(std::span<const double> u, std::span<double> p) const;
+
+  /// Dilatation per point at u: the ordinary model's theta (21) (plane-strain form in
+  /// 2D); tr(F - 1) at correspondence points (0 at degenerate ones).
+  void dilatation(std::span<const double> u, std::span<double> theta) const;
+
+  /// Stored energy density per point [J/m^dim] at u: W(F_i) plus the point's share of
+  /// the stabilization (1/2 sum_j s_i rho omega |R_ij|^2 V_j) for the correspondence
+  /// model, the LPS energy for the ordinary model, the spring energy at degenerate
+  /// points. stored_energy() = sum_i V_i w_i.
+  void energy_density(std::span<const double> u, std::span<double> w) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ppm::physics

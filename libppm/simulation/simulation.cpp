@@ -1,0 +1,743 @@
+#include "simulation/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "linalg/linear_solver.hpp"
+#include "physics/mechanics.hpp"
+#include "solver/newton.hpp"
+
+namespace ppm::simulation {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Critical bond energy density w_cr (design §6.2): (40) in 3D, 3 G_c / (2 delta^3) in 2D,
+/// G_c from a toughness via (41); or calibrated on the lattice: G_c equals w_cr times the
+/// discrete sum of V_i V_j over bonds crossing a unit lattice plane,
+/// d^(dim+1) * sum over stencil offsets with o_y > 0 of o_y.
+double critical_energy(const io::MaterialSpec& m, int dim, double delta, double spacing,
+                       double horizon_ratio) {
+  const auto& f = *m.fracture;
+  const auto& moduli = std::visit([](const auto& mm) { return mm.moduli; }, m.model);
+  double gc = f.energy_release_rate;
+  if (gc <= 0.0 && f.toughness > 0.0) {
+    const double nu = moduli.poisson();
+    gc = f.toughness * f.toughness * (1.0 - nu * nu) / moduli.young();
+  }
+  if (f.calibrate_on_lattice) {
+    const auto stencil = discretization::family_stencil(dim, horizon_ratio);
+    double sum = 0.0;
+    for (const auto& o : stencil)
+      if (o[1] > 0) sum += static_cast<double>(o[1]);
+    return gc / (std::pow(spacing, dim + 1) * sum);
+  }
+  if (dim == 3) return 4.0 * gc / (std::numbers::pi * std::pow(delta, 4));
+  return 3.0 * gc / (2.0 * std::pow(delta, 3));
+}
+
+struct DofCondition {
+  Index dof;
+  const Expression* value;
+  double x, y, z;
+};
+
+}  // namespace
+
+/// The mechanical stage as a NonlinearSystem: R(u) = f_int(u) + M a(u) - f_ext(t).
+class MechanicalSystem final : public solver::NonlinearSystem {
+ public:
+  MechanicalSystem(physics::Mechanics& mech, std::span<const double> mass, bool inertia,
+                   bool depends_on_x)
+      : mech_(mech), mass_(mass), inertia_(inertia), depends_on_x_(depends_on_x) {
+    pattern_ = mech.tangent_pattern();
+    constrained_.assign(mech.num_dofs(), 0);
+  }
+  Index size() const override { return mech_.num_dofs(); }
+  void residual(std::span<const double> x, std::span<double> r) override {
+    mech_.internal_force(x, water_, r);
+    const Index n = size();
+    if (inertia_) {
+      for (Index i = 0; i < n; ++i) r[i] += mass_[i] * acceleration(x, i);
+    }
+    for (Index i = 0; i < n; ++i) r[i] -= (*f_ext_)[i];
+  }
+  void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
+    mech_.tangent(x, water_, a);
+    if (inertia_) {
+      const double c = 2.0 / (beta1_ * dt_ * dt_);
+      for (Index i = 0; i < a.rows; ++i) {
+        const Index p = a.find(i, i);
+        a.val[p] += c * mass_[i];
+      }
+    }
+  }
+  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  std::uint64_t jacobian_version() const override { return version_; }
+  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  std::span<const std::uint8_t> constrained() const override { return constrained_; }
+  double dirichlet_diagonal() const override { return diag_; }
+
+  /// Newmark acceleration (65) of dof i at trial displacement x.
+  double acceleration(std::span<const double> x, Index i) const {
+    const double du = x[i] - (*u_n_)[i];
+    return 2.0 / (beta1_ * dt_ * dt_) * du - 2.0 / (beta1_ * dt_) * (*v_n_)[i] -
+           (1.0 / beta1_ - 1.0) * (*a_n_)[i];
+  }
+
+  void set_step(double dt, double beta1, const std::vector<double>* u_n,
+                const std::vector<double>* v_n, const std::vector<double>* a_n,
+                const std::vector<double>* f_ext) {
+    if (inertia_ && dt != dt_) ++version_;
+    dt_ = dt;
+    beta1_ = beta1;
+    u_n_ = u_n;
+    v_n_ = v_n;
+    a_n_ = a_n;
+    f_ext_ = f_ext;
+  }
+  void bump_version() { ++version_; }
+  std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
+  void set_diagonal(double d) { diag_ = d; }
+
+ private:
+  physics::Mechanics& mech_;
+  std::span<const double> mass_;
+  bool inertia_;
+  bool depends_on_x_;
+  physics::WaterLoad water_{};
+  linalg::CsrMatrix pattern_;
+  std::vector<std::uint8_t> constrained_;
+  std::uint64_t version_ = 1;
+  double diag_ = 1.0;
+  double dt_ = 0.0, beta1_ = 0.6;
+  const std::vector<double>* u_n_ = nullptr;
+  const std::vector<double>* v_n_ = nullptr;
+  const std::vector<double>* a_n_ = nullptr;
+  const std::vector<double>* f_ext_ = nullptr;
+};
+
+struct Simulation::Impl {
+  const io::Scene& scene;
+  const io::Model& model;
+  int dim;
+  Index n_points, n_dofs, n_bonds;
+  Layout layout;
+
+  std::unique_ptr<physics::Mechanics> mech;
+  std::unique_ptr<linalg::LinearSolver> linear;
+  std::unique_ptr<MechanicalSystem> system;
+  std::unique_ptr<solver::Newton> newton;
+  bool inertia = false;
+  bool fracture = false;
+  bool tensile_rule = true;
+
+  // State at t_n.
+  double t = 0.0;
+  Index step = 0;
+  std::vector<double> u, v, a;
+  std::vector<std::uint8_t> broken;  // [nnz], pre-cut included
+  std::vector<double> bond_energy;   // [nnz] accumulated w (36)
+  std::vector<double> pair_force;    // [nnz*dim] effective pair force at t_n
+  std::vector<double> dissipated;    // [N] J/m^3
+  std::vector<double> wcr;           // [N] critical energy of each point's material
+  std::vector<double> mass;          // [N*dim]
+  std::vector<double> f_ext_n;       // [N*dim] external force at t_n
+  std::vector<double> residual_n;    // [N*dim] residual (reactions) at t_n
+  std::vector<double> omega_v;       // [nnz] omega * V_j (damage weights)
+  double w_ext = 0.0;
+  double e_stored = 0.0;
+  double e_kin = 0.0;
+  double d_total = 0.0;
+  Index broken_count = 0;
+  StepReport last;
+
+  // Step scratch.
+  std::vector<double> x, f_ext, r, pair_new, w_trial;
+  std::vector<std::uint8_t> newly;
+  std::vector<DofCondition> dirichlet;
+  std::vector<DofCondition> forces;  // force density * V per dof
+  Vec3 gravity{0, 0, 0};
+
+  Impl(const io::Scene& s, const io::Model& m, int threads) : scene(s), model(m) {
+    dim = s.dimension;
+    n_points = m.points.size();
+    n_dofs = n_points * dim;
+    n_bonds = m.family.num_bonds();
+    if (s.physics.fluid != io::FluidPhysics::none)
+      throw InputError({Diagnostic{s.file, 0, 0, "physics.fluid",
+                                   "fluid physics is not available in this build of ppm-solve "
+                                   "yet; use physics.fluid: none"}});
+    inertia = s.physics.inertia;
+    gravity = s.physics.gravity;
+
+    std::vector<physics::MechanicsMaterial> mats;
+    bool nonlinear = false;
+    for (const auto& ms : s.materials) {
+      physics::MechanicsMaterial mm;
+      mm.model = ms.model;
+      for (int c = 0; c < dim; ++c) mm.initial_stress[c * dim + c] = s.initial.effective_stress;
+      if (std::holds_alternative<material::OrdinaryElastic>(ms.model)) nonlinear = true;
+      if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&ms.model))
+        if (ce->strain != material::StrainMeasure::small) nonlinear = true;
+      mats.push_back(mm);
+    }
+    physics::MechanicsOptions mo;
+    mo.horizon = m.horizon;
+    mo.family.horizon_ratio = m.horizon / m.points.spacing;
+    mo.family.periodic = m.periodic;
+    mo.family.period = m.period;
+    mo.threads = threads;
+    mech = std::make_unique<physics::Mechanics>(m.points, m.family, mats, m.points.region, mo);
+
+    // State.
+    u.assign(n_dofs, 0.0);
+    v.assign(n_dofs, 0.0);
+    a.assign(n_dofs, 0.0);
+    broken.assign(m.family.precut.begin(), m.family.precut.end());
+    mech->update_bonds(broken);
+    dissipated.assign(n_points, 0.0);
+    x.assign(n_dofs, 0.0);
+    f_ext.assign(n_dofs, 0.0);
+    f_ext_n.assign(n_dofs, 0.0);
+    r.assign(n_dofs, 0.0);
+    residual_n.assign(n_dofs, 0.0);
+
+    // Fracture.
+    wcr.assign(n_points, 0.0);
+    for (const auto& ms : s.materials) fracture = fracture || ms.fracture.has_value();
+    if (fracture) {
+      for (Index i = 0; i < n_points; ++i) {
+        const auto& ms = s.materials[m.points.region[i]];
+        wcr[i] = ms.fracture ? critical_energy(ms, dim, m.horizon, m.points.spacing,
+                                               s.geometry.horizon_ratio)
+                             : std::numeric_limits<double>::infinity();
+      }
+      for (const auto& ms : s.materials)
+        if (ms.fracture && ms.fracture->rule == io::BreakageRule::paper) tensile_rule = false;
+      bond_energy.assign(n_bonds, 0.0);
+      pair_force.assign(n_bonds * dim, 0.0);
+      pair_new.assign(n_bonds * dim, 0.0);
+      w_trial.assign(n_bonds, 0.0);
+      newly.assign(n_bonds, 0);
+      mech->bond_pair_forces(u, pair_force);
+    }
+    // Damage weights omega * V_j over all bonds (38).
+    omega_v.assign(n_bonds, 0.0);
+    const auto& fam = m.family;
+    const double delta = m.horizon;
+    for (Index i = 0; i < n_points; ++i) {
+      const auto infl = std::visit([](const auto& mm) { return mm.influence; },
+                                   s.materials[m.points.region[i]].model);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        double xi[3] = {0, 0, 0};
+        discretization::bond_vector(m.points, mo.family, i, fam.neighbors[b], xi);
+        const double len = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
+        omega_v[b] = material::influence(infl, len, delta) * m.points.volume[fam.neighbors[b]];
+      }
+    }
+
+    // Mass (92), dry: rho_s (1 - phi) V.
+    mass.assign(n_dofs, 0.0);
+    for (Index i = 0; i < n_points; ++i) {
+      const auto& ms = s.materials[m.points.region[i]];
+      const double rho = ms.solid_density * (1.0 - ms.porosity);
+      for (int c = 0; c < dim; ++c) mass[i * dim + c] = rho * m.points.volume[i];
+    }
+
+    // Boundary conditions.
+    system = std::make_unique<MechanicalSystem>(*mech, mass, inertia, nonlinear);
+    auto& cons = system->constrained_mut();
+    for (const auto& bc : s.boundary_conditions) {
+      const auto& members = m.sets.at(bc.set);
+      for (int c = 0; c < dim; ++c) {
+        if (bc.displacement[c]) {
+          for (Index p : members) {
+            const double* xp = m.points.coords(p);
+            dirichlet.push_back(
+                {p * dim + c, &*bc.displacement[c], xp[0], xp[1], dim == 3 ? xp[2] : 0.0});
+            cons[p * dim + c] = 1;
+          }
+        }
+        if (bc.force_density[c]) {
+          for (Index p : members) {
+            const double* xp = m.points.coords(p);
+            forces.push_back(
+                {p * dim + c, &*bc.force_density[c], xp[0], xp[1], dim == 3 ? xp[2] : 0.0});
+          }
+        }
+      }
+    }
+    // Diagonal for eliminated rows: the mean diagonal of the tangent at u = 0.
+    {
+      linalg::CsrMatrix k = mech->tangent_pattern();
+      mech->tangent(u, physics::WaterLoad{}, k);
+      double s_diag = 0.0;
+      for (Index i = 0; i < k.rows; ++i) s_diag += std::abs(k.val[k.find(i, i)]);
+      system->set_diagonal(k.rows > 0 && s_diag > 0 ? s_diag / static_cast<double>(k.rows) : 1.0);
+    }
+
+    linalg::LinearSolverOptions lo;
+    lo.rtol = s.solver.linear_rtol;
+    lo.threads = threads;
+    switch (s.solver.linear) {
+      case io::LinearSolverChoice::automatic:
+      case io::LinearSolverChoice::cholmod:
+        lo.kind = linalg::LinearSolverKind::cholmod;
+        break;
+      case io::LinearSolverChoice::umfpack:
+        lo.kind = linalg::LinearSolverKind::umfpack;
+        break;
+      case io::LinearSolverChoice::cg:
+        lo.kind = linalg::LinearSolverKind::cg;
+        break;
+      case io::LinearSolverChoice::gmres:
+        lo.kind = linalg::LinearSolverKind::gmres;
+        break;
+    }
+    // Non-symmetric tangents (ordinary model at finite rotation, neo-Hookean away from
+    // equilibrium) are still symmetric here: all models are hyperelastic. Keep CHOLMOD.
+    linear = linalg::make_linear_solver(lo);
+    solver::NewtonOptions no;
+    no.rtol = s.solver.rtol;
+    no.max_iterations = s.solver.max_iterations;
+    no.line_search = s.solver.line_search;
+    newton = std::make_unique<solver::Newton>(no, *linear);
+
+    evaluate_external(0.0, f_ext_n);
+    e_stored = mech->stored_energy(u);
+
+    layout.points = n_points;
+    layout.displacement_unknowns = n_dofs;
+    layout.stages.push_back(inertia ? "mechanics (implicit Newmark)" : "mechanics (quasi-static)");
+    if (fracture)
+      layout.stages.push_back("bond breakage (energy, " +
+                              std::string(tensile_rule ? "tensile" : "paper") + " rule)");
+  }
+
+  void evaluate_external(double time, std::vector<double>& f) const {
+    std::fill(f.begin(), f.end(), 0.0);
+    for (const auto& fc : forces) {
+      const Index p = fc.dof / dim;
+      f[fc.dof] += (*fc.value)(time, fc.x, fc.y, fc.z) * model.points.volume[p];
+    }
+    if (gravity[0] != 0 || gravity[1] != 0 || gravity[2] != 0) {
+      for (Index i = 0; i < n_points; ++i)
+        for (int c = 0; c < dim; ++c) f[i * dim + c] += mass[i * dim + c] * gravity[c];
+    }
+  }
+
+  /// Absolute Newton floor (design §6.4): relative to a reference force scale, so a
+  /// step with no load change converges at once and the floor scales with the problem.
+  double absolute_floor() const {
+    if (scene.solver.atol > 0) return scene.solver.atol;
+    double ref = 0.0;
+    for (Index i = 0; i < n_dofs; ++i) ref = std::max(ref, std::abs(residual_n[i]));
+    for (Index i = 0; i < n_dofs; ++i) ref = std::max(ref, std::abs(f_ext_n[i]));
+    // Reference: the typical diagonal stiffness times a strain of 1e-8 times d.
+    const double k_scale = system->dirichlet_diagonal() * 1e-8 * model.points.spacing;
+    return 1e-10 * std::max(ref, k_scale);
+  }
+
+  bool advance(double dt, std::string* why) {
+    const auto t0 = Clock::now();
+    const double t1 = t + dt;
+    StepReport rep;
+    x = u;
+    for (const auto& dc : dirichlet) x[dc.dof] = (*dc.value)(t1, dc.x, dc.y, dc.z);
+    evaluate_external(t1, f_ext);
+    system->set_step(dt, scene.time.beta1, &u, &v, &a, &f_ext);
+    auto no = newton->options();
+    no.atol = absolute_floor();
+    newton->set_options(no);
+
+    std::vector<std::uint8_t> broken_start;
+    const bool staggered = scene.time.staggered && fracture;
+    if (staggered) broken_start = broken;
+    Index new_total = 0;
+    for (int pass = 0;; ++pass) {
+      auto nr = newton->solve(*system, x);
+      rep.newton_iterations += nr.iterations;
+      rep.factorizations += nr.factorizations;
+      rep.residual = nr.final_residual;
+      if (!nr.converged) {
+        if (why) {
+          std::ostringstream os;
+          os << "mechanical Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
+          if (nr.worst_dof >= 0) {
+            const Index p = nr.worst_dof / dim;
+            os << "; worst residual at point " << p << " (x = " << model.points.coords(p)[0]
+               << ", y = " << model.points.coords(p)[1];
+            if (dim == 3) os << ", z = " << model.points.coords(p)[2];
+            os << "), component " << nr.worst_dof % dim;
+          }
+          os << "; residual history:";
+          for (double rr : nr.residuals) os << " " << rr;
+          *why = os.str();
+        }
+        if (staggered && broken != broken_start) {
+          broken = broken_start;
+          std::fill(newly.begin(), newly.end(), 0);
+          mech->update_bonds(broken);
+          system->bump_version();
+        }
+        return false;
+      }
+      if (!fracture) break;
+      const Index n_new = break_bonds();
+      new_total += n_new;
+      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) {
+        commit_bonds();
+        break;
+      }
+      rep.staggered_solves++;
+      mech->update_bonds(broken);
+      system->bump_version();
+    }
+    // Accept the step: reactions and energies from the converged residual.
+    system->residual(x, r);
+    double dw = 0.0;
+    const auto& cons = system->constrained();
+    for (Index i = 0; i < n_dofs; ++i) {
+      const double du = x[i] - u[i];
+      if (cons[i])
+        dw += 0.5 * (residual_n[i] + r[i]) * du;
+      else
+        dw += 0.5 * (f_ext_n[i] + f_ext[i]) * du;
+    }
+    w_ext += dw;
+    if (inertia) {
+      const double b1 = scene.time.beta1, b2 = scene.time.beta2;
+      e_kin = 0.0;
+      for (Index i = 0; i < n_dofs; ++i) {
+        const double du = x[i] - u[i];
+        const double a1 = system->acceleration(x, i);
+        const double v1 = 2.0 * b2 / (b1 * dt) * du - (2.0 * b2 / b1 - 1.0) * v[i] -
+                          dt * (b2 / b1 - 1.0) * a[i];  // (64)
+        a[i] = a1;
+        v[i] = v1;
+        e_kin += 0.5 * mass[i] * v1 * v1;
+      }
+    } else {
+      for (Index i = 0; i < n_dofs; ++i) v[i] = (x[i] - u[i]) / dt;
+    }
+    u.swap(x);
+    residual_n = r;
+    f_ext_n = f_ext;
+    t = t1;
+    if (fracture && new_total > 0) {
+      mech->update_bonds(broken);
+      system->bump_version();
+    }
+    e_stored = mech->stored_energy(u);
+    rep.new_broken_bonds = new_total;
+    rep.broken_bonds = broken_count;
+    rep.time = t;
+    rep.dt = dt;
+    rep.wall_seconds = seconds_since(t0);
+    last = rep;
+    return true;
+  }
+
+  /// Trapezoidal bond energy (design §6.2) from the start-of-step state to the trial
+  /// solution x; marks bonds that reach w_cr (tensile rule: total pair force with a
+  /// positive component along Y). Returns the number of newly broken pairs. Bonds
+  /// broken here stay broken (irreversible); w_trial holds the energies.
+  Index break_bonds() {
+    mech->bond_pair_forces(x, pair_new);
+    const auto& fam = model.family;
+    const auto& pts = model.points;
+    discretization::FamilyOptions fo;
+    fo.horizon_ratio = model.horizon / pts.spacing;
+    fo.periodic = model.periodic;
+    fo.period = model.period;
+    Index count = 0;
+    for (Index i = 0; i < n_points; ++i) {
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b];
+        if (j < i || broken[b]) continue;
+        double w = bond_energy[b];
+        double y_dot_f = 0.0;
+        double xi[3] = {0, 0, 0};
+        discretization::bond_vector(pts, fo, i, j, xi);
+        for (int c = 0; c < dim; ++c) {
+          const double deta = (x[j * dim + c] - x[i * dim + c]) - (u[j * dim + c] - u[i * dim + c]);
+          w += 0.5 * (pair_force[b * dim + c] + pair_new[b * dim + c]) * deta;
+          const double y = xi[c] + x[j * dim + c] - x[i * dim + c];
+          y_dot_f += y * pair_new[b * dim + c];
+        }
+        w_trial[b] = w;
+        const double crit = 0.5 * (wcr[i] + wcr[j]);
+        // The pair force is the force on i from the bond (T_ij - T_ji): a tensile
+        // bond pulls i toward j, i.e. along +Y.
+        if (w >= crit && (!tensile_rule || y_dot_f > 0.0)) {
+          const Index rb = fam.reverse[b];
+          broken[b] = broken[rb] = 1;
+          newly[b] = 1;
+          ++count;
+        }
+      }
+    }
+    return count;
+  }
+
+  /// Makes the trial bond energies of the step permanent and books dissipation.
+  void commit_bonds() {
+    const auto& fam = model.family;
+    for (Index i = 0; i < n_points; ++i) {
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b];
+        if (j < i) continue;
+        const Index rb = fam.reverse[b];
+        if (newly[b]) {
+          // Half of the bond's energy w V_i V_j to each end, as densities (J/m^3).
+          dissipated[i] += 0.5 * w_trial[b] * model.points.volume[j];
+          dissipated[j] += 0.5 * w_trial[b] * model.points.volume[i];
+          d_total += w_trial[b] * model.points.volume[i] * model.points.volume[j];
+          ++broken_count;
+          newly[b] = 0;
+        }
+        if (!broken[b]) {
+          bond_energy[b] = bond_energy[rb] = w_trial[b];
+        } else {
+          bond_energy[rb] = bond_energy[b] = std::max(bond_energy[b], w_trial[b]);
+        }
+      }
+    }
+    pair_force.swap(pair_new);
+  }
+
+  std::vector<double> damage() const {
+    std::vector<double> d(n_points, 0.0);
+    const auto& fam = model.family;
+    for (Index i = 0; i < n_points; ++i) {
+      double all = 0.0, intact = 0.0;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        all += omega_v[b];
+        if (!broken[b]) intact += omega_v[b];
+      }
+      d[i] = all > 0 ? 1.0 - intact / all : 0.0;
+    }
+    return d;
+  }
+
+  std::vector<double> reaction(const std::string& set) const {
+    std::vector<double> out(dim, 0.0);
+    for (Index p : model.sets.at(set))
+      for (int c = 0; c < dim; ++c) out[c] += residual_n[p * dim + c];
+    return out;
+  }
+};
+
+Simulation::Simulation(const io::Scene& scene, const io::Model& model, int threads)
+    : impl_(std::make_unique<Impl>(scene, model, threads)) {}
+Simulation::~Simulation() = default;
+const Layout& Simulation::layout() const {
+  return impl_->layout;
+}
+bool Simulation::advance(double dt, std::string* why) {
+  return impl_->advance(dt, why);
+}
+double Simulation::time() const {
+  return impl_->t;
+}
+std::span<const double> Simulation::displacement() const {
+  return impl_->u;
+}
+std::span<const double> Simulation::velocity() const {
+  return impl_->v;
+}
+std::span<const std::uint8_t> Simulation::broken() const {
+  return impl_->broken;
+}
+std::span<const double> Simulation::bond_energy() const {
+  return impl_->bond_energy;
+}
+std::vector<double> Simulation::damage() const {
+  return impl_->damage();
+}
+std::span<const double> Simulation::dissipated_energy() const {
+  return impl_->dissipated;
+}
+std::vector<double> Simulation::reaction(const std::string& set) const {
+  return impl_->reaction(set);
+}
+double Simulation::external_work() const {
+  return impl_->w_ext;
+}
+double Simulation::stored_energy() const {
+  return impl_->e_stored;
+}
+double Simulation::kinetic_energy() const {
+  return impl_->e_kin;
+}
+double Simulation::dissipated_energy_total() const {
+  return impl_->d_total;
+}
+Index Simulation::broken_bond_count() const {
+  return impl_->broken_count;
+}
+double Simulation::critical_bond_energy(Index point) const {
+  return impl_->wcr[point];
+}
+const StepReport& Simulation::last_step() const {
+  return impl_->last;
+}
+
+RunSummary Simulation::run(const RunOptions& options) {
+  auto& s = *impl_;
+  const auto& scene = s.scene;
+  const auto t_start = Clock::now();
+  RunSummary summary;
+  Observer none;
+  Observer& obs = options.observer ? *options.observer : none;
+
+  std::unique_ptr<io::ResultsWriter> writer;
+  if (!options.output_path.empty())
+    writer = std::make_unique<io::ResultsWriter>(options.output_path, s.model,
+                                                 io::resolved_scene_yaml(scene));
+  io::History history;
+  history.dim = s.dim;
+  history.scalar_names = {
+      "time",           "dt",           "step_wall_time", "newton_iterations_mech",
+      "factorizations", "cutbacks",     "broken_bonds",   "dissipated_energy_total",
+      "external_work",  "stored_energy"};
+  if (s.inertia) history.scalar_names.push_back("kinetic_energy");
+  for (const auto& n : history.scalar_names) history.scalars[n] = {};
+  std::vector<std::string> reaction_sets;
+  for (const auto& bc : scene.boundary_conditions)
+    if (std::any_of(bc.displacement.begin(), bc.displacement.end(),
+                    [](const auto& e) { return e.has_value(); }) &&
+        std::find(reaction_sets.begin(), reaction_sets.end(), bc.set) == reaction_sets.end())
+      reaction_sets.push_back(bc.set);
+  for (const auto& rs : reaction_sets) {
+    history.reactions[rs] = {};
+    for (int c = 0; c < s.dim; ++c) {
+      const std::string name = "mean_displacement_" + rs + "_" + "xyz"[c];
+      history.scalar_names.push_back(name);
+      history.scalars[name] = {};
+    }
+  }
+
+  auto wants = [&](io::FieldName f) {
+    return std::find(scene.output.fields.begin(), scene.output.fields.end(), f) !=
+           scene.output.fields.end();
+  };
+  auto write_output = [&](Index step_index) {
+    if (!writer) return;
+    io::StepData sd;
+    sd.step = step_index;
+    sd.time = s.t;
+    if (wants(io::FieldName::displacement)) sd.fields["displacement"] = {s.u, s.dim};
+    if (wants(io::FieldName::velocity)) sd.fields["velocity"] = {s.v, s.dim};
+    if (wants(io::FieldName::damage)) sd.fields["damage"] = {s.damage(), 1};
+    if (wants(io::FieldName::dissipated_energy) && s.fracture)
+      sd.fields["dissipated_energy"] = {s.dissipated, 1};
+    if (wants(io::FieldName::broken) || s.fracture) sd.broken = s.broken;
+    writer->write_step(sd);
+  };
+
+  std::string stages;
+  for (const auto& st : s.layout.stages) stages += (stages.empty() ? "" : ", ") + st;
+  obs.on_start(
+      "stages: " + stages + "; unknowns: " + std::to_string(s.layout.displacement_unknowns) +
+      " displacement, 0 pressure, 0 fracture pressure; points: " + std::to_string(s.n_points) +
+      ", bonds: " + std::to_string(s.n_bonds));
+
+  const double dt_nominal = scene.time.step;
+  const double t_end = scene.time.end;
+  const Index n_steps = static_cast<Index>(std::llround(std::ceil(t_end / dt_nominal - 1e-9)));
+  write_output(0);
+  double dt = dt_nominal;
+  int level = 0;  // number of halvings in effect
+  int successes_at_level = 0;
+  while (s.step < n_steps) {
+    const double t_next_grid = std::min(t_end, static_cast<double>(s.step + 1) * dt_nominal);
+    const double dt_try = std::min(dt, t_next_grid - s.t);
+    std::string why;
+    if (!s.advance(dt_try, &why)) {
+      ++summary.cutbacks;
+      ++level;
+      if (level > scene.time.max_cutbacks) {
+        // Last good state and a failure report, then exit 1.
+        write_output(s.step);
+        if (writer) writer->close(history);
+        std::ostringstream os;
+        os << "step " << s.step + 1 << " failed after " << scene.time.max_cutbacks
+           << " cut-backs (smallest dt = " << dt_try << "): " << why
+           << "\nlast good state (t = " << s.t << ") written to " << options.output_path;
+        throw NumericalError(os.str());
+      }
+      dt = dt_try * 0.5;
+      successes_at_level = 0;
+      obs.on_cutback(s.t, dt, why);
+      continue;
+    }
+    StepReport rep = s.last;
+    rep.cutbacks = level;
+    const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
+    if (on_grid) {
+      ++s.step;
+    }
+    rep.step = s.step;
+    s.last = rep;
+    ++summary.steps;
+    summary.newton_iterations += rep.newton_iterations;
+    summary.factorizations += rep.factorizations;
+    // History row.
+    auto push = [&](const char* name, double value) { history.scalars[name].push_back(value); };
+    push("time", s.t);
+    push("dt", rep.dt);
+    push("step_wall_time", rep.wall_seconds);
+    push("newton_iterations_mech", rep.newton_iterations);
+    push("factorizations", rep.factorizations);
+    push("cutbacks", level);
+    push("broken_bonds", static_cast<double>(s.broken_count));
+    push("dissipated_energy_total", s.d_total);
+    push("external_work", s.w_ext);
+    push("stored_energy", s.e_stored);
+    if (s.inertia) push("kinetic_energy", s.e_kin);
+    for (const auto& rs : reaction_sets) {
+      const auto rv = s.reaction(rs);
+      auto& col = history.reactions[rs];
+      col.insert(col.end(), rv.begin(), rv.end());
+      const auto& members = s.model.sets.at(rs);
+      for (int c = 0; c < s.dim; ++c) {
+        double mean = 0.0;
+        for (Index p : members) mean += s.u[p * s.dim + c];
+        history.scalars["mean_displacement_" + rs + "_" + "xyz"[c]].push_back(
+            mean / static_cast<double>(members.size()));
+      }
+    }
+    obs.on_step(rep, t_end);
+    if (on_grid && (s.step % scene.output.every == 0 || s.step == n_steps)) write_output(s.step);
+    // Grow back toward the nominal step after two successes at a cut-back level.
+    if (level > 0 && ++successes_at_level >= 2) {
+      --level;
+      dt = std::min(dt_nominal, dt * 2.0);
+      successes_at_level = 0;
+    }
+    if (level == 0) dt = dt_nominal;
+  }
+  if (writer) writer->close(history);
+  summary.end_time = s.t;
+  summary.broken_bonds = s.broken_count;
+  summary.wall_seconds = seconds_since(t_start);
+  summary.external_work = s.w_ext;
+  summary.stored_energy = s.e_stored;
+  summary.kinetic_energy = s.e_kin;
+  summary.dissipated_energy = s.d_total;
+  return summary;
+}
+
+}  // namespace ppm::simulation

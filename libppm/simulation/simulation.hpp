@@ -1,0 +1,111 @@
+// The time loop of ppm-solve for a scene and its model: implicit Newmark (63)-(65) or
+// quasi-static equilibrium, Newton with factorization reuse, energy-based bond breakage
+// (Algorithm 3, design §6.2), automatic step cut-back, reactions and energy history.
+// The library prints nothing: progress goes to an Observer, failures are exceptions
+// carrying a report, after the last good state has been written.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "io/model_file.hpp"
+#include "io/results_file.hpp"
+#include "io/scene.hpp"
+
+namespace ppm::simulation {
+
+/// What one completed (sub)step did.
+struct StepReport {
+  Index step = 0;  ///< nominal step index (time = step * dt when no cut-back)
+  double time = 0.0;
+  double dt = 0.0;
+  int newton_iterations = 0;
+  int factorizations = 0;
+  int cutbacks = 0;  ///< cut-backs before this step succeeded
+  int staggered_solves = 0;
+  Index new_broken_bonds = 0;
+  Index broken_bonds = 0;  ///< bonds broken during the run so far (pre-cut excluded)
+  double residual = 0.0;
+  double wall_seconds = 0.0;
+};
+
+class Observer {
+ public:
+  virtual ~Observer() = default;
+  virtual void on_start(const std::string& /*description*/) {}
+  virtual void on_step(const StepReport& /*report*/, double /*end_time*/) {}
+  virtual void on_cutback(double /*time*/, double /*new_dt*/, const std::string& /*why*/) {}
+  virtual void on_warning(const std::string& /*message*/) {}
+};
+
+struct RunOptions {
+  std::string output_path;  ///< results.h5 ("" = keep in memory only)
+  int threads = 1;
+  Observer* observer = nullptr;
+};
+
+struct RunSummary {
+  Index steps = 0;  ///< completed (sub)steps
+  double end_time = 0.0;
+  Index broken_bonds = 0;
+  int cutbacks = 0;
+  long newton_iterations = 0;
+  long factorizations = 0;
+  double wall_seconds = 0.0;
+  double external_work = 0.0;
+  double stored_energy = 0.0;
+  double kinetic_energy = 0.0;
+  double dissipated_energy = 0.0;
+};
+
+/// Unknown counts and active stages (design §7), for the log and the tests.
+struct Layout {
+  Index points = 0;
+  Index displacement_unknowns = 0;
+  Index pressure_unknowns = 0;
+  Index fracture_pressure_unknowns = 0;
+  std::vector<std::string> stages;  ///< e.g. {"mechanics (quasi-static)", "bond breakage"}
+};
+
+class Simulation {
+ public:
+  Simulation(const io::Scene& scene, const io::Model& model, int threads = 1);
+  ~Simulation();
+
+  const Layout& layout() const;
+
+  /// Advances one step of size dt from the current state. Returns false (state
+  /// unchanged) when Newton fails; `why` says what failed.
+  bool advance(double dt, std::string* why = nullptr);
+
+  /// Runs from the current time to time.end with cut-back on failure and output as
+  /// the scene asks. Throws NumericalError after writing the last good state when a
+  /// step fails even at the smallest cut-back.
+  RunSummary run(const RunOptions& options);
+
+  // State access (read-only views; length N*dim or N or nnz).
+  double time() const;
+  std::span<const double> displacement() const;
+  std::span<const double> velocity() const;
+  std::span<const std::uint8_t> broken() const;
+  std::span<const double> bond_energy() const;
+  std::vector<double> damage() const;                 ///< (38), pre-cut bonds counted
+  std::span<const double> dissipated_energy() const;  ///< J/m^3 per point
+  /// Sum of the residual (the force the constraints apply) over a set's points.
+  std::vector<double> reaction(const std::string& set) const;
+  double external_work() const;
+  double stored_energy() const;
+  double kinetic_energy() const;
+  double dissipated_energy_total() const;          ///< J (per unit thickness in 2D)
+  Index broken_bond_count() const;                 ///< broken during the run (pairs)
+  double critical_bond_energy(Index point) const;  ///< w_cr of the point's material
+  const StepReport& last_step() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ppm::simulation

@@ -1,0 +1,1 @@
+ppm_add_layer(solver SOURCES newton.cpp DEPENDS ppm::linalg)

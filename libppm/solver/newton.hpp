@@ -1,0 +1,88 @@
+// Newton's method (Algorithm 1, lines 7-16 and 21-31) for any residual/Jacobian pair:
+// the solver sees a NonlinearSystem, never the physics (style.md).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "linalg/csr_matrix.hpp"
+#include "linalg/linear_solver.hpp"
+
+namespace ppm::solver {
+
+/// A square nonlinear system R(x) = 0 with Dirichlet dofs.
+class NonlinearSystem {
+ public:
+  virtual ~NonlinearSystem() = default;
+  virtual Index size() const = 0;
+  /// Full residual at x (constrained entries are ignored by Newton, but reactions are
+  /// read from them). Must not throw on NaN: Newton checks finiteness.
+  virtual void residual(std::span<const double> x, std::span<double> r) = 0;
+  /// Jacobian dR/dx at x into `a` (which has pattern()).
+  virtual void jacobian(std::span<const double> x, linalg::CsrMatrix& a) = 0;
+  virtual const linalg::CsrMatrix& pattern() const = 0;
+  /// A counter that changes whenever the Jacobian may have changed for reasons other
+  /// than x (bonds broke, the step size changed). With jacobian_depends_on_x() false
+  /// Newton refactorizes only when this counter changes (factorization reuse).
+  virtual std::uint64_t jacobian_version() const = 0;
+  virtual bool jacobian_depends_on_x() const = 0;
+  /// 1 for each constrained dof (Dirichlet).
+  virtual std::span<const std::uint8_t> constrained() const = 0;
+  /// Scale for the diagonal of eliminated rows (keeps the matrix well conditioned).
+  virtual double dirichlet_diagonal() const = 0;
+};
+
+struct NewtonOptions {
+  double rtol = 1e-6;  ///< |R_k| <= rtol |R_0|
+  double atol = 0.0;   ///< absolute floor: |R_k| <= atol converges at once
+  int max_iterations = 25;
+  bool line_search = true;  ///< backtracking on |R| (Armijo, halving, up to 8 times)
+  /// Refactorize at least every this many iterations even when the Jacobian is
+  /// constant in x (0 = never forced).
+  int refactorize_every = 0;
+};
+
+struct NewtonReport {
+  bool converged = false;
+  int iterations = 0;
+  int factorizations = 0;
+  int linear_iterations = 0;
+  double initial_residual = 0.0;
+  double final_residual = 0.0;
+  std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first
+  std::string failure;            ///< why it failed (empty when converged)
+  Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure
+};
+
+/// Newton with an exact Jacobian, optional line search and factorization reuse. The
+/// linear solver's symbolic analysis is done once per pattern and kept.
+class Newton {
+ public:
+  Newton(NewtonOptions options, linalg::LinearSolver& linear_solver);
+
+  /// Solves from x (constrained entries already hold their prescribed values; they are
+  /// not changed). Never throws on divergence: the report says what happened. Linear
+  /// solver failures (singular, not SPD) are reported the same way.
+  NewtonReport solve(NonlinearSystem& system, std::span<double> x);
+
+  /// Forget the current factorization (next solve refactorizes), e.g. at checkpoints.
+  void invalidate() { have_factorization_ = false; }
+  const NewtonOptions& options() const { return options_; }
+  void set_options(const NewtonOptions& o) { options_ = o; }
+
+ private:
+  NewtonOptions options_;
+  linalg::LinearSolver& linear_;
+  linalg::CsrMatrix jacobian_;
+  bool analyzed_ = false;
+  bool have_factorization_ = false;
+  std::uint64_t factorized_version_ = 0;
+  std::vector<double> r_, dx_, x_trial_, r_trial_;
+};
+
+/// Euclidean norm over unconstrained dofs; NaN if any entry is not finite.
+double free_norm(std::span<const double> r, std::span<const std::uint8_t> constrained);
+
+}  // namespace ppm::solver

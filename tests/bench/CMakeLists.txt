@@ -1,0 +1,1 @@
+# Google Benchmark kernels (built, not run by ctest): see tests/bench/README.md.

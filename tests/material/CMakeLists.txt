@@ -1,0 +1,1 @@
+ppm_add_test(test_material SOURCES test_elastic.cpp LIBS ppm::material LABELS unit)

@@ -1,0 +1,21 @@
+# expect: 20 boundary_conditions[1].water_flux
+# pressure and water_flux on the same set
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.1, 0.1]}}
+  spacing: 0.005
+  sets:
+    top: {box: {min: [0, 0.095], max: [0.1, 0.1]}}
+    bottom: {box: {min: [0, 0], max: [0.1, 0.005]}}
+materials:
+  soil:
+    bulk_modulus: 1.0e9
+    shear_modulus: 0.6e9
+    porosity: 0.3
+    fluid: {permeability: 1.0e-14}
+physics: {fluid: saturated}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, pressure: 0, water_flux: 1.5}
+time: {end: 10, step: 1}

@@ -1,0 +1,19 @@
+# expect: 18 boundary_conditions[2].displacement.y
+# one set's displacement prescribed twice
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.1, 0.1]}}
+  spacing: 0.005
+  sets:
+    top: {box: {min: [0, 0.095], max: [0.1, 0.1]}}
+    bottom: {box: {min: [0, 0], max: [0.1, 0.005]}}
+materials:
+  soil:
+    bulk_modulus: 1.0e9
+    shear_modulus: 0.6e9
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {y: "-1e-6*t"}}
+  - {set: top, displacement: {y: 0}}
+time: {end: 10, step: 1}

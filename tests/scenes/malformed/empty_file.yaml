@@ -1,0 +1,2 @@
+# expect: 1 -
+# a file with nothing but comments

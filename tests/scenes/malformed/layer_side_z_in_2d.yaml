@@ -1,0 +1,20 @@
+# expect: 12 geometry.layers[0].side
+# a z_max layer in a 2D scene
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.1, 0.1]}}
+  spacing: 0.005
+  sets:
+    top: {box: {min: [0, 0.095], max: [0.1, 0.1]}}
+    bottom: {box: {min: [0, 0], max: [0.1, 0.005]}}
+  layers:
+    - {side: z_max, thickness: horizon, set: lid}
+materials:
+  soil:
+    bulk_modulus: 1.0e9
+    shear_modulus: 0.6e9
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {y: "-1e-6*t"}}
+time: {end: 10, step: 1}

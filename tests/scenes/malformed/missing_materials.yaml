@@ -1,0 +1,14 @@
+# expect: 3 materials
+# no materials section
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.1, 0.1]}}
+  spacing: 0.005
+  sets:
+    top: {box: {min: [0, 0.095], max: [0.1, 0.1]}}
+    bottom: {box: {min: [0, 0], max: [0.1, 0.005]}}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {y: "-1e-6*t"}}
+time: {end: 10, step: 1}

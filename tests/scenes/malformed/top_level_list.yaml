@@ -1,0 +1,4 @@
+# expect: 3 -
+# a list at the top level
+- ppm
+- dimension

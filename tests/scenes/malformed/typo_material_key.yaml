@@ -1,0 +1,19 @@
+# expect: 13 materials.soil.bulk_modulus
+# expect: 14 materials.soil.bulk_modulos
+# misspelt key inside a material
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.1, 0.1]}}
+  spacing: 0.005
+  sets:
+    top: {box: {min: [0, 0.095], max: [0.1, 0.1]}}
+    bottom: {box: {min: [0, 0], max: [0.1, 0.005]}}
+materials:
+  soil:
+    bulk_modulos: 1.0e9
+    shear_modulus: 0.6e9
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {y: "-1e-6*t"}}
+time: {end: 10, step: 1}

@@ -1,0 +1,172 @@
+// Newton on small systems with known solutions: quadratic convergence, the absolute
+// floor (a step with no load change converges in zero iterations), factorization reuse
+// for a Jacobian constant in x, Dirichlet dofs, and failure reports for NaN/divergence.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "linalg/linear_solver.hpp"
+#include "solver/newton.hpp"
+
+namespace ppm::solver {
+namespace {
+
+/// Chain of n dofs: R_i = k (2x_i - x_{i-1} - x_{i+1}) + c x_i^3 - f_i, x_0 = x_{n+1} = 0.
+/// With c = 0 the Jacobian is constant (tridiagonal SPD).
+class Chain final : public NonlinearSystem {
+ public:
+  Chain(Index n, double k, double c, double f) : n_(n), k_(k), c_(c), f_(f) {
+    std::vector<Index> off{0}, adj;
+    for (Index i = 0; i < n; ++i) {
+      for (Index j = std::max<Index>(0, i - 1); j <= std::min(n - 1, i + 1); ++j) adj.push_back(j);
+      off.push_back(static_cast<Index>(adj.size()));
+    }
+    pattern_ = linalg::block_pattern(off, adj, 1);
+    constrained_.assign(n, 0);
+  }
+  Index size() const override { return n_; }
+  void residual(std::span<const double> x, std::span<double> r) override {
+    ++residual_calls;
+    for (Index i = 0; i < n_; ++i) {
+      const double left = i > 0 ? x[i - 1] : 0.0, right = i + 1 < n_ ? x[i + 1] : 0.0;
+      r[i] = k_ * (2 * x[i] - left - right) + c_ * x[i] * x[i] * x[i] - f_;
+      if (poison_ && i == 3) r[i] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+  void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
+    for (Index i = 0; i < n_; ++i)
+      for (Index p = a.row_ptr[i]; p < a.row_ptr[i + 1]; ++p)
+        a.val[p] = a.col[p] == i ? 2 * k_ + 3 * c_ * x[i] * x[i] : -k_;
+  }
+  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  std::uint64_t jacobian_version() const override { return version; }
+  bool jacobian_depends_on_x() const override { return c_ != 0.0; }
+  std::span<const std::uint8_t> constrained() const override { return constrained_; }
+  double dirichlet_diagonal() const override { return 2 * k_; }
+
+  std::uint64_t version = 1;
+  int residual_calls = 0;
+  bool poison_ = false;
+  std::vector<std::uint8_t> constrained_;
+  double f_;
+
+ private:
+  Index n_;
+  double k_, c_;
+  linalg::CsrMatrix pattern_;
+};
+
+linalg::LinearSolverOptions cholmod() {
+  linalg::LinearSolverOptions o;
+  o.kind = linalg::LinearSolverKind::cholmod;
+  return o;
+}
+
+TEST(Newton, QuadraticConvergenceOnCubicChain) {
+  Chain sys(20, 1.0, 5.0, 0.7);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-13;
+  o.line_search = true;
+  Newton newton(o, *lin);
+  std::vector<double> x(20, 0.0);
+  const auto rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  // Observed order from the last three residuals: log(r_{k+1}/r_k)/log(r_k/r_{k-1}).
+  const auto& r = rep.residuals;
+  ASSERT_GE(r.size(), 4u);
+  const std::size_t k = r.size() - 2;
+  const double order = std::log(r[k + 1] / r[k]) / std::log(r[k] / r[k - 1]);
+  if (r[k + 1] > 1e-15) EXPECT_GE(order, 1.8);
+  EXPECT_EQ(rep.factorizations, rep.iterations);  // Jacobian depends on x
+  std::vector<double> res(20);
+  sys.residual(x, res);
+  for (double v : res) EXPECT_LT(std::abs(v), 1e-12);
+}
+
+TEST(Newton, ZeroLoadChangeConvergesInZeroIterations) {
+  Chain sys(10, 1.0, 0.0, 0.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.atol = 1e-14;
+  Newton newton(o, *lin);
+  std::vector<double> x(10, 0.0);
+  const auto rep = newton.solve(sys, x);
+  EXPECT_TRUE(rep.converged);
+  EXPECT_EQ(rep.iterations, 0);
+  EXPECT_EQ(rep.factorizations, 0);
+}
+
+TEST(Newton, ReusesFactorizationWhileJacobianUnchanged) {
+  Chain sys(50, 2.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  Newton newton(o, *lin);
+  std::vector<double> x(50, 0.0);
+  auto rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_EQ(rep.iterations, 1);  // linear system: one exact Newton step
+  EXPECT_EQ(rep.factorizations, 1);
+  // Second "time step" with a new load: same Jacobian, no refactorization.
+  sys.f_ = 2.0;
+  rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_EQ(rep.factorizations, 0);
+  EXPECT_EQ(lin->stats().analyses, 1);
+  EXPECT_EQ(lin->stats().factorizations, 1);
+  // A changed Jacobian version (bonds broke) forces one refactorization.
+  ++sys.version;
+  sys.f_ = 3.0;
+  rep = newton.solve(sys, x);
+  EXPECT_EQ(rep.factorizations, 1);
+  // Exact solution of the discrete Poisson chain: x_i = f/(2k) * (i+1)(n-i).
+  for (Index i = 0; i < 50; ++i) EXPECT_NEAR(x[i], 3.0 / (2 * 2.0) * (i + 1) * (50 - i), 1e-8);
+}
+
+TEST(Newton, DirichletDofsKeepTheirValues) {
+  Chain sys(10, 1.0, 0.0, 0.0);
+  sys.constrained_[0] = 1;
+  sys.constrained_[9] = 1;
+  auto lin = linalg::make_linear_solver(cholmod());
+  Newton newton({}, *lin);
+  std::vector<double> x(10, 0.0);
+  x[0] = 1.0;
+  x[9] = 1.0;  // the interior must become linear between... plus the wall at 0 outside
+  const auto rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_EQ(x[0], 1.0);
+  EXPECT_EQ(x[9], 1.0);
+  // Interior equation 2x_i - x_{i-1} - x_{i+1} = 0 with x_0 = x_9 = 1: x_i = 1.
+  for (Index i = 1; i < 9; ++i) EXPECT_NEAR(x[i], 1.0, 1e-8);
+}
+
+TEST(Newton, ReportsNaNWithTheOffendingDof) {
+  Chain sys(10, 1.0, 0.0, 1.0);
+  sys.poison_ = true;
+  auto lin = linalg::make_linear_solver(cholmod());
+  Newton newton({}, *lin);
+  std::vector<double> x(10, 0.0);
+  const auto rep = newton.solve(sys, x);
+  EXPECT_FALSE(rep.converged);
+  EXPECT_NE(rep.failure.find("NaN"), std::string::npos);
+  EXPECT_EQ(rep.worst_dof, 3);
+}
+
+TEST(Newton, ReportsNonConvergenceAfterMaxIterations) {
+  Chain sys(10, 1.0, 50.0, 100.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.max_iterations = 2;
+  o.rtol = 1e-14;
+  Newton newton(o, *lin);
+  std::vector<double> x(10, 0.0);
+  const auto rep = newton.solve(sys, x);
+  EXPECT_FALSE(rep.converged);
+  EXPECT_EQ(rep.iterations, 2);
+  EXPECT_NE(rep.failure.find("no convergence"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ppm::solver

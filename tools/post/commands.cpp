@@ -1,0 +1,21 @@
+#include "post/commands.hpp"
+
+#if PPM_POST_VTK
+#include "post/vtk_commands.hpp"
+#endif
+
+namespace ppm::post {
+
+std::vector<Command> register_commands(CLI::App& app) {
+  std::vector<Command> out;
+  out.push_back(add_info(app));
+  out.push_back(add_load_curve(app));
+  out.push_back(add_energy(app));
+  out.push_back(add_history(app));
+#if PPM_POST_VTK
+  for (auto& c : add_vtk_commands(app)) out.push_back(std::move(c));
+#endif
+  return out;
+}
+
+}  // namespace ppm::post

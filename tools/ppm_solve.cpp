@@ -1,0 +1,106 @@
+// ppm-solve SCENE.yaml [--model model.h5] [-o results.h5] [--threads N] [--check]
+// Runs the scene's time loop on its model and writes results.h5 (design §3, §5).
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include <spdlog/spdlog.h>
+
+#include "common/cli.hpp"
+#include "config.hpp"
+#include "core/error.hpp"
+#include "io/model_file.hpp"
+#include "io/scene.hpp"
+#include "simulation/model_builder.hpp"
+#include "simulation/simulation.hpp"
+
+namespace {
+
+class LogObserver final : public ppm::simulation::Observer {
+ public:
+  void on_start(const std::string& d) override { spdlog::info("{}", d); }
+  void on_step(const ppm::simulation::StepReport& r, double end_time) override {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "step %lld  t = %.4g / %.4g s  Newton %d  |R| %.2e  broken %lld (+%lld)  %.3f s",
+                  static_cast<long long>(r.step), r.time, end_time, r.newton_iterations, r.residual,
+                  static_cast<long long>(r.broken_bonds),
+                  static_cast<long long>(r.new_broken_bonds), r.wall_seconds);
+    progress_.update(end_time > 0 ? r.time / end_time : 1.0, buf);
+    spdlog::debug("{}", buf);
+  }
+  void on_cutback(double t, double dt, const std::string& why) override {
+    progress_.finish();
+    spdlog::warn("cut-back at t = {:.6g} s: dt -> {:.4g} s ({})", t, dt, why);
+  }
+  void on_warning(const std::string& m) override { spdlog::warn("{}", m); }
+  void finish() { progress_.finish(); }
+
+ private:
+  ppm::cli::Progress progress_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ppm-solve: runs a periporomechanics scene (pre -> SOLVE -> post) and writes "
+      "results.h5.\nExit codes: 0 success, 1 numerical failure (last good state "
+      "saved), 2 bad input."};
+  std::string scene_path, model_path, output = "results.h5";
+  int threads = 0, verbose = 0, quiet = 0;
+  bool check = false;
+  app.add_option("scene", scene_path, "scene file (YAML, SI units)")->required();
+  app.add_option("--model", model_path,
+                 "model.h5 from ppm-pre (default: build it from the scene's geometry in memory)");
+  app.add_option("-o,--output", output, "results file")->capture_default_str();
+  app.add_option("--threads", threads, "threads (default: the scene's solver.threads, else all)");
+  app.add_flag("--check", check, "validate scene (and model), print the resolved scene, exit");
+  app.add_flag("-v,--verbose", verbose, "more log output (-vv for every step)");
+  app.add_flag("-q,--quiet", quiet, "warnings and errors only");
+  app.set_version_flag("--version", std::string("ppm-solve ") + PPM_VERSION);
+  if (const int rc = ppm::cli::parse(app, argc, argv); rc >= 0) return rc;
+  ppm::cli::setup_logging("ppm-solve", verbose, quiet);
+
+  return ppm::cli::guarded_main("ppm-solve", [&]() {
+    const auto scene = ppm::io::load_scene(scene_path);
+    for (const auto& w : scene.warnings) spdlog::warn("{}", w);
+    ppm::io::Model model;
+    if (!model_path.empty()) {
+      model = ppm::io::read_model(model_path);
+      ppm::simulation::check_model_against_scene(model, scene, model_path);
+    } else if (!check) {
+      spdlog::info("no --model given: building the model from the scene's geometry");
+      model = ppm::simulation::build_model(scene);
+    }
+    if (check) {
+      std::cout << ppm::io::resolved_scene_yaml(scene);
+      spdlog::info("{}: valid{}", scene_path,
+                   model_path.empty() ? "" : " (model " + model_path + " matches)");
+      return 0;
+    }
+    if (threads <= 0)
+      threads = scene.solver.threads > 0 ? scene.solver.threads : omp_get_num_procs();
+    omp_set_num_threads(threads);
+    ppm::simulation::Simulation sim(scene, model, threads);
+    LogObserver observer;
+    ppm::simulation::RunOptions ro;
+    ro.output_path = output;
+    ro.threads = threads;
+    ro.observer = &observer;
+    spdlog::info("{}: {} points, {} threads, t_end = {} s, dt = {} s", scene_path,
+                 model.points.size(), threads, scene.time.end, scene.time.step);
+    const auto summary = sim.run(ro);
+    observer.finish();
+    spdlog::info(
+        "done: {} steps in {:.2f} s ({} Newton iterations, {} factorizations, {} cut-backs), "
+        "{} bonds broken, dissipated {:.4g} J, external work {:.4g} J",
+        summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
+        summary.cutbacks, summary.broken_bonds, summary.dissipated_energy, summary.external_work);
+    spdlog::info("results: {}", std::filesystem::absolute(output).string());
+    return 0;
+  });
+}
