@@ -11,7 +11,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(PPM_WITH_GEOMETRY "Build geometry/ (gmsh + CGAL) for CAD domains in ppm-pre" OFF)
+option(PPM_WITH_GEOMETRY "Build geometry/ (gmsh + CGAL) for CAD domains in ppm-pre" ON)
 option(PPM_WITH_VTK "Build VTK output and off-screen rendering in ppm-post" ON)
 option(PPM_WITH_OPENMP "Thread bond loops and assembly with OpenMP" ON)
 option(PPM_BUILD_TESTS "Build the test suite" ON)

@@ -3,6 +3,8 @@
 #include <omp.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -13,11 +15,17 @@
 #include "config.hpp"
 #include "core/error.hpp"
 #include "io/model_file.hpp"
+#include "io/results_file.hpp"
 #include "io/scene.hpp"
 #include "simulation/model_builder.hpp"
 #include "simulation/simulation.hpp"
 
 namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
 
 class LogObserver final : public ppm::simulation::Observer {
  public:
@@ -50,7 +58,7 @@ int main(int argc, char** argv) {
       "ppm-solve: runs a periporomechanics scene (pre -> SOLVE -> post) and writes "
       "results.h5.\nExit codes: 0 success, 1 numerical failure (last good state "
       "saved), 2 bad input."};
-  std::string scene_path, model_path, output = "results.h5";
+  std::string scene_path, model_path, output = "results.h5", restart;
   int threads = 0, verbose = 0, quiet = 0;
   bool check = false;
   app.add_option("scene", scene_path, "scene file (YAML, SI units)")->required();
@@ -58,6 +66,9 @@ int main(int argc, char** argv) {
                  "model.h5 from ppm-pre (default: build it from the scene's geometry in memory)");
   app.add_option("-o,--output", output, "results file")->capture_default_str();
   app.add_option("--threads", threads, "threads (default: the scene's solver.threads, else all)");
+  app.add_option("--restart", restart,
+                 "continue the run checkpointed in this results file (written by a run that was "
+                 "interrupted, killed or failed); the file is also the output");
   app.add_flag("--check", check, "validate scene (and model), print the resolved scene, exit");
   app.add_flag("-v,--verbose", verbose, "more log output (-vv for every step)");
   app.add_flag("-q,--quiet", quiet, "warnings and errors only");
@@ -69,7 +80,10 @@ int main(int argc, char** argv) {
     const auto scene = ppm::io::load_scene(scene_path);
     for (const auto& w : scene.warnings) spdlog::warn("{}", w);
     ppm::io::Model model;
-    if (!model_path.empty()) {
+    if (!restart.empty() && !check) {
+      model = ppm::io::ResultsReader(restart).model();  // the run's own model
+      ppm::simulation::check_model_against_scene(model, scene, restart);
+    } else if (!model_path.empty()) {
       model = ppm::io::read_model(model_path);
       ppm::simulation::check_model_against_scene(model, scene, model_path);
     } else if (!check) {
@@ -88,7 +102,11 @@ int main(int argc, char** argv) {
     ppm::simulation::Simulation sim(scene, model, threads);
     LogObserver observer;
     ppm::simulation::RunOptions ro;
-    ro.output_path = output;
+    ro.output_path = restart.empty() ? output : restart;
+    ro.restart = !restart.empty();
+    ro.stop = &g_stop;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
     ro.threads = threads;
     ro.observer = &observer;
     spdlog::info("{}: {} points, {} threads, t_end = {} s, dt = {} s", scene_path,
@@ -100,7 +118,7 @@ int main(int argc, char** argv) {
         "{} bonds broken, dissipated {:.4g} J, external work {:.4g} J",
         summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
         summary.cutbacks, summary.broken_bonds, summary.dissipated_energy, summary.external_work);
-    spdlog::info("results: {}", std::filesystem::absolute(output).string());
+    spdlog::info("results: {}", std::filesystem::absolute(ro.output_path).string());
     return 0;
   });
 }

@@ -175,9 +175,8 @@ void ResultsWriter::write_step(const StepData& step) {
   im.steps.insert(step.step);
 }
 
-void ResultsWriter::close(const History& history) {
-  if (!impl_ || impl_->closed) throw Error("ResultsWriter::close called twice");
-  auto& im = *impl_;
+void ResultsWriter::check_history(const History& history) const {
+  const auto& im = *impl_;
   const Index rows = history.rows();
   if (!valid_dimension(history.dim)) {
     fail(im.path, "/history", "history dim must be 2 or 3, found " + str(history.dim));
@@ -204,21 +203,36 @@ void ResultsWriter::close(const History& history) {
                str(static_cast<Index>(values.size())));
     }
   }
+}
+
+void ResultsWriter::write_history(const History& history) {
+  check_history(history);
+  auto& f = impl_->file;
+  const Index rows = history.rows();
+  const auto order = scalar_order(history);
+  if (f.exists("/history")) f.remove("/history");
+  f.create_group("/history");
+  f.write_attribute("/history", "dim", static_cast<std::int64_t>(history.dim));
+  f.write_attribute("/history", "rows", static_cast<std::int64_t>(rows));
+  f.write_attribute("/history", "scalar_names", order);
+  for (const auto& name : order) {
+    f.write(join("/history", name), std::span<const double>(history.scalars.at(name)));
+  }
+  f.create_group("/history/reaction");
+  for (const auto& [set, values] : history.reactions) {
+    f.write(join("/history/reaction", set), std::span<const double>(values),
+            static_cast<Index>(history.dim));
+  }
+}
+
+void ResultsWriter::close(const History& history) {
+  if (!impl_ || impl_->closed) throw Error("ResultsWriter::close called twice");
+  auto& im = *impl_;
+  check_history(history);  // a refused history leaves the writer usable
   try {
-    auto& f = im.file;
-    f.create_group("/history");
-    f.write_attribute("/history", "dim", static_cast<std::int64_t>(history.dim));
-    f.write_attribute("/history", "rows", static_cast<std::int64_t>(rows));
-    f.write_attribute("/history", "scalar_names", order);
-    for (const auto& name : order) {
-      f.write(join("/history", name), std::span<const double>(history.scalars.at(name)));
-    }
-    f.create_group("/history/reaction");
-    for (const auto& [set, values] : history.reactions) {
-      f.write(join("/history/reaction", set), std::span<const double>(values),
-              static_cast<Index>(history.dim));
-    }
-    f.close();
+    write_history(history);
+    if (im.file.exists("/checkpoint")) im.file.remove("/checkpoint");
+    im.file.close();
     std::error_code ec;
     std::filesystem::rename(im.tmp, im.path, ec);
     if (ec) fail(im.path, "/", "cannot rename " + im.tmp + " to " + im.path + ": " + ec.message());
@@ -229,6 +243,61 @@ void ResultsWriter::close(const History& history) {
     throw;
   }
   im.closed = true;
+}
+
+void ResultsWriter::checkpoint(const History& history, const CheckpointData& state) {
+  if (!impl_ || impl_->closed) throw Error("ResultsWriter::checkpoint after close()");
+  auto& im = *impl_;
+  write_history(history);
+  auto& f = im.file;
+  if (f.exists("/checkpoint")) f.remove("/checkpoint");
+  f.create_group("/checkpoint");
+  for (const auto& [name, v] : state.reals)
+    f.write(join("/checkpoint", name), std::span<const double>(v));
+  for (const auto& [name, v] : state.flags)
+    f.write(join("/checkpoint", name), std::span<const std::uint8_t>(v));
+  std::vector<std::string> names;
+  std::vector<double> values;
+  for (const auto& [name, v] : state.scalars) names.push_back(name), values.push_back(v);
+  f.write_attribute("/checkpoint", "scalar_names", names);
+  f.write_attribute("/checkpoint", "note", state.note);
+  f.write("/checkpoint/scalar_values", std::span<const double>(values));
+  f.close();
+  const std::string part = im.path + ".part";
+  std::error_code ec;
+  std::filesystem::copy_file(im.tmp, part, std::filesystem::copy_options::overwrite_existing, ec);
+  if (!ec) std::filesystem::rename(part, im.path, ec);
+  if (ec) {
+    remove_quietly(part);
+    fail(im.path, "/checkpoint", "cannot write the checkpoint: " + ec.message());
+  }
+  im.file = h5::File(im.tmp, h5::File::Mode::read_write);
+}
+
+std::unique_ptr<ResultsWriter> ResultsWriter::resume(const std::string& path, Index last_step) {
+  ResultsReader check(path);  // validates the whole file first
+  if (!check.has_checkpoint())
+    fail(path, "/checkpoint",
+         "no checkpoint in this results file (the run finished or never "
+         "reached one); nothing to restart");
+  const Model& model = check.model();
+  const std::string tmp = path + ".tmp";
+  std::error_code ec;
+  std::filesystem::copy_file(path, tmp, std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) fail(path, "/", "cannot copy to " + tmp + ": " + ec.message());
+  std::unique_ptr<ResultsWriter> w(new ResultsWriter());
+  w->impl_ = std::make_unique<Impl>(path, h5::File(tmp, h5::File::Mode::read_write));
+  auto& im = *w->impl_;
+  im.num_points = model.points.size();
+  im.num_bonds = model.family.num_bonds();
+  im.dim = model.points.dim;
+  for (Index s : check.steps()) {
+    if (s > last_step)
+      im.file.remove(step_group(s));
+    else
+      im.steps.insert(s);
+  }
+  return w;
 }
 
 // ====================================================================== reader
@@ -316,6 +385,33 @@ StepData ResultsReader::read_step(Index step) const {
     field.values = std::move(array.values);
     out.fields.emplace(name, std::move(field));
   }
+  return out;
+}
+
+bool ResultsReader::has_checkpoint() const {
+  return impl_->file.is_group("/checkpoint");
+}
+
+CheckpointData ResultsReader::checkpoint() const {
+  const auto& f = impl_->file;
+  if (!has_checkpoint()) f.fail("/checkpoint", "no checkpoint in this results file");
+  CheckpointData out;
+  for (const auto& name : f.children("/checkpoint")) {
+    const std::string path = join("/checkpoint", name);
+    if (!f.is_dataset(path) || name == "scalar_values") continue;
+    if (f.info(path).type == "uint8")
+      out.flags[name] = f.read_1d<std::uint8_t>(path);
+    else
+      out.reals[name] = f.read_1d<double>(path);
+  }
+  const auto names = f.read_attribute_strings("/checkpoint", "scalar_names");
+  const auto values = f.read_1d<double>("/checkpoint/scalar_values");
+  if (names.size() != values.size())
+    f.fail("/checkpoint/scalar_values", "expected " + str(static_cast<Index>(names.size())) +
+                                            " values (one per scalar_names entry)");
+  for (std::size_t k = 0; k < names.size(); ++k) out.scalars[names[k]] = values[k];
+  if (f.has_attribute("/checkpoint", "note"))
+    out.note = f.read_attribute_string("/checkpoint", "note");
   return out;
 }
 

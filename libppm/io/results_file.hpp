@@ -35,6 +35,16 @@ struct History {
   Index rows() const;
 };
 
+/// The full solver state at a step boundary, stored under /checkpoint so a run can
+/// continue bitwise-identically (`ppm-solve --restart`). The simulation decides the
+/// content; io stores named arrays and scalars as they are.
+struct CheckpointData {
+  std::map<std::string, std::vector<double>> reals;
+  std::map<std::string, std::vector<std::uint8_t>> flags;
+  std::map<std::string, double> scalars;
+  std::string note;  ///< why it was written: "periodic", "interrupted", a failure report
+};
+
 /// Streaming writer. Creates `path + ".tmp"`, writes /model at once, steps as they
 /// come, the history at close(); close() flushes and renames to `path`. If the writer
 /// is destroyed without close() the temporary file is removed and `path` untouched.
@@ -45,10 +55,26 @@ class ResultsWriter {
   ResultsWriter(const ResultsWriter&) = delete;
   ResultsWriter& operator=(const ResultsWriter&) = delete;
 
+  /// Continues a results file that holds a checkpoint (--restart): `path` is copied to
+  /// the temporary name and opened for appending; its /history and /checkpoint are
+  /// replaced at the next checkpoint or close(). Steps after `last_step` are dropped.
+  static std::unique_ptr<ResultsWriter> resume(const std::string& path, Index last_step);
+
   void write_step(const StepData& step);
+
+  /// Makes the file at `path` a complete results file of the run so far, with the
+  /// history and the checkpoint: writes both into the temporary file, closes it, copies
+  /// it to `path + ".part"`, renames that onto `path` (atomic: a reader or a kill at any
+  /// moment sees the previous or the new checkpoint, never half of one) and reopens the
+  /// temporary file to go on.
+  void checkpoint(const History& history, const CheckpointData& state);
+
   void close(const History& history);
 
  private:
+  ResultsWriter() = default;
+  void check_history(const History& history) const;
+  void write_history(const History& history);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -64,6 +90,8 @@ class ResultsReader {
   std::vector<Index> steps() const;
   StepData read_step(Index step) const;
   History history() const;
+  bool has_checkpoint() const;
+  CheckpointData checkpoint() const;  ///< InputError when there is none
 
  private:
   struct Impl;

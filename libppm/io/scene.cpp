@@ -1133,7 +1133,7 @@ const Schema<OutputSpec>& output_schema() {
                           {.check = nonnegative()}),
       number<OutputSpec>("checkpoint_minutes",
                          [](auto& o) -> auto& { return o.checkpoint_minutes; },
-                         {.check = positive()}),
+                         {.check = nonnegative()}),
   };
   return s;
 }

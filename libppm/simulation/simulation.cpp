@@ -71,6 +71,7 @@ class MechanicalSystem final : public solver::NonlinearSystem {
       for (Index i = 0; i < n; ++i) r[i] += mass_[i] * acceleration(x, i);
     }
     for (Index i = 0; i < n; ++i) r[i] -= (*f_ext_)[i];
+    if (hook_ && *hook_) (*hook_)(hook_step_, r);
   }
   void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
     mech_.tangent(x, water_, a);
@@ -107,6 +108,10 @@ class MechanicalSystem final : public solver::NonlinearSystem {
     f_ext_ = f_ext;
   }
   void bump_version() { ++version_; }
+  void set_hook(const std::function<void(Index, std::span<double>)>* hook, Index step) {
+    hook_ = hook;
+    hook_step_ = step;
+  }
   std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
   void set_diagonal(double d) { diag_ = d; }
 
@@ -125,6 +130,8 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   const std::vector<double>* v_n_ = nullptr;
   const std::vector<double>* a_n_ = nullptr;
   const std::vector<double>* f_ext_ = nullptr;
+  const std::function<void(Index, std::span<double>)>* hook_ = nullptr;
+  Index hook_step_ = 0;
 };
 
 struct Simulation::Impl {
@@ -168,6 +175,11 @@ struct Simulation::Impl {
   std::vector<DofCondition> dirichlet;
   std::vector<DofCondition> forces;  // force density * V per dof
   Vec3 gravity{0, 0, 0};
+  std::function<void(Index, std::span<double>)> hook;
+  // Step controller (part of the checkpointed state).
+  double dt_current = 0.0;
+  int level = 0;
+  int successes_at_level = 0;
 
   Impl(const io::Scene& s, const io::Model& m, int threads) : scene(s), model(m) {
     dim = s.dimension;
@@ -357,6 +369,7 @@ struct Simulation::Impl {
     for (const auto& dc : dirichlet) x[dc.dof] = (*dc.value)(t1, dc.x, dc.y, dc.z);
     evaluate_external(t1, f_ext);
     system->set_step(dt, scene.time.beta1, &u, &v, &a, &f_ext);
+    system->set_hook(&hook, step + 1);
     auto no = newton->options();
     no.atol = absolute_floor();
     newton->set_options(no);
@@ -517,6 +530,78 @@ struct Simulation::Impl {
     pair_force.swap(pair_new);
   }
 
+  /// The complete state at a step boundary (issue: restart bitwise equal to an
+  /// uninterrupted run).
+  io::CheckpointData make_checkpoint(const std::string& note) const {
+    io::CheckpointData c;
+    c.note = note;
+    c.reals["u"] = u;
+    c.reals["v"] = v;
+    c.reals["a"] = a;
+    c.reals["dissipated"] = dissipated;
+    c.reals["f_ext_n"] = f_ext_n;
+    c.reals["residual_n"] = residual_n;
+    c.flags["broken"] = broken;
+    if (fracture) {
+      c.reals["bond_energy"] = bond_energy;
+      c.reals["pair_force"] = pair_force;
+    }
+    c.scalars["time"] = t;
+    c.scalars["step"] = static_cast<double>(step);
+    c.scalars["external_work"] = w_ext;
+    c.scalars["stored_energy"] = e_stored;
+    c.scalars["kinetic_energy"] = e_kin;
+    c.scalars["dissipated_total"] = d_total;
+    c.scalars["broken_count"] = static_cast<double>(broken_count);
+    c.scalars["dt_current"] = dt_current;
+    c.scalars["level"] = level;
+    c.scalars["successes_at_level"] = successes_at_level;
+    return c;
+  }
+
+  void restore(const io::CheckpointData& c, const std::string& file) {
+    auto real = [&](const char* name, std::vector<double>& dst) {
+      auto it = c.reals.find(name);
+      if (it == c.reals.end() || it->second.size() != dst.size())
+        throw InputError(file, std::string("/checkpoint/") + name +
+                                   ": missing or of the wrong length for this scene");
+      dst = it->second;
+    };
+    auto scalar = [&](const char* name) {
+      auto it = c.scalars.find(name);
+      if (it == c.scalars.end())
+        throw InputError(file, std::string("/checkpoint: scalar '") + name + "' missing");
+      return it->second;
+    };
+    real("u", u);
+    real("v", v);
+    real("a", a);
+    real("dissipated", dissipated);
+    real("f_ext_n", f_ext_n);
+    real("residual_n", residual_n);
+    auto it = c.flags.find("broken");
+    if (it == c.flags.end() || it->second.size() != broken.size())
+      throw InputError(file, "/checkpoint/broken: missing or of the wrong length");
+    broken = it->second;
+    if (fracture) {
+      real("bond_energy", bond_energy);
+      real("pair_force", pair_force);
+    }
+    t = scalar("time");
+    step = static_cast<Index>(scalar("step"));
+    w_ext = scalar("external_work");
+    e_stored = scalar("stored_energy");
+    e_kin = scalar("kinetic_energy");
+    d_total = scalar("dissipated_total");
+    broken_count = static_cast<Index>(scalar("broken_count"));
+    dt_current = scalar("dt_current");
+    level = static_cast<int>(scalar("level"));
+    successes_at_level = static_cast<int>(scalar("successes_at_level"));
+    mech->update_bonds(broken);
+    system->bump_version();
+    newton->invalidate();
+  }
+
   std::vector<double> damage() const {
     std::vector<double> d(n_points, 0.0);
     const auto& fam = model.family;
@@ -593,6 +678,9 @@ double Simulation::critical_bond_energy(Index point) const {
 const StepReport& Simulation::last_step() const {
   return impl_->last;
 }
+void Simulation::set_residual_hook(std::function<void(Index, std::span<double>)> hook) {
+  impl_->hook = std::move(hook);
+}
 
 RunSummary Simulation::run(const RunOptions& options) {
   auto& s = *impl_;
@@ -603,9 +691,6 @@ RunSummary Simulation::run(const RunOptions& options) {
   Observer& obs = options.observer ? *options.observer : none;
 
   std::unique_ptr<io::ResultsWriter> writer;
-  if (!options.output_path.empty())
-    writer = std::make_unique<io::ResultsWriter>(options.output_path, s.model,
-                                                 io::resolved_scene_yaml(scene));
   io::History history;
   history.dim = s.dim;
   history.scalar_names = {
@@ -657,10 +742,47 @@ RunSummary Simulation::run(const RunOptions& options) {
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
   const Index n_steps = static_cast<Index>(std::llround(std::ceil(t_end / dt_nominal - 1e-9)));
-  write_output(0);
-  double dt = dt_nominal;
-  int level = 0;  // number of halvings in effect
-  int successes_at_level = 0;
+  s.dt_current = dt_nominal;
+  if (options.restart) {
+    if (options.output_path.empty()) throw Error("restart needs the results file");
+    {
+      io::ResultsReader previous(options.output_path);
+      s.restore(previous.checkpoint(), options.output_path);
+      const auto old = previous.history();
+      // Keep the history columns this scene writes, in this scene's order.
+      for (const auto& name : history.scalar_names) {
+        auto it = old.scalars.find(name);
+        if (it == old.scalars.end())
+          throw InputError(options.output_path,
+                           "/history/" + name + ": missing; was the file written by this scene?");
+        history.scalars[name] = it->second;
+      }
+      for (auto& [set, col] : history.reactions) {
+        auto it = old.reactions.find(set);
+        if (it == old.reactions.end())
+          throw InputError(options.output_path, "/history/reaction/" + set + ": missing");
+        col = it->second;
+      }
+    }
+    writer = io::ResultsWriter::resume(options.output_path, s.step);
+    obs.on_warning("restarting from the checkpoint at step " + std::to_string(s.step) +
+                   " (t = " + std::to_string(s.t) + " s)");
+  } else if (!options.output_path.empty()) {
+    writer = std::make_unique<io::ResultsWriter>(options.output_path, s.model,
+                                                 io::resolved_scene_yaml(scene));
+    write_output(0);
+  }
+  double& dt = s.dt_current;
+  int& level = s.level;  // number of halvings in effect
+  int& successes_at_level = s.successes_at_level;
+  auto last_checkpoint = Clock::now();
+  auto checkpoint = [&](const std::string& note) {
+    if (!writer) return;
+    writer->checkpoint(history, s.make_checkpoint(note));
+    // Refactorize after a checkpoint, as a restarted run must (bitwise restarts).
+    s.newton->invalidate();
+    last_checkpoint = Clock::now();
+  };
   while (s.step < n_steps) {
     const double t_next_grid = std::min(t_end, static_cast<double>(s.step + 1) * dt_nominal);
     const double dt_try = std::min(dt, t_next_grid - s.t);
@@ -669,14 +791,17 @@ RunSummary Simulation::run(const RunOptions& options) {
       ++summary.cutbacks;
       ++level;
       if (level > scene.time.max_cutbacks) {
-        // Last good state and a failure report, then exit 1.
-        write_output(s.step);
-        if (writer) writer->close(history);
+        // Last good state (restartable) and a failure report, then exit 1.
         std::ostringstream os;
         os << "step " << s.step + 1 << " failed after " << scene.time.max_cutbacks
-           << " cut-backs (smallest dt = " << dt_try << "): " << why
-           << "\nlast good state (t = " << s.t << ") written to " << options.output_path;
-        throw NumericalError(os.str());
+           << " cut-backs (smallest dt = " << dt_try << "): " << why;
+        const std::string report = os.str();
+        --level;
+        checkpoint("failure: " + report);
+        throw NumericalError(report + "\nlast good state (t = " + std::to_string(s.t) +
+                             " s) written to " +
+                             (options.output_path.empty() ? "<none>" : options.output_path) +
+                             " (/checkpoint; --restart continues from it)");
       }
       dt = dt_try * 0.5;
       successes_at_level = 0;
@@ -728,6 +853,17 @@ RunSummary Simulation::run(const RunOptions& options) {
       successes_at_level = 0;
     }
     if (level == 0) dt = dt_nominal;
+    if (options.stop && options.stop->load()) {
+      checkpoint("interrupted");
+      throw Interrupted("interrupted at step " + std::to_string(s.step) +
+                        " (t = " + std::to_string(s.t) + " s); checkpoint written to " +
+                        options.output_path + "; continue with --restart " + options.output_path);
+    }
+    if (s.step < n_steps && on_grid &&
+        ((scene.output.checkpoint_every > 0 && s.step % scene.output.checkpoint_every == 0) ||
+         (scene.output.checkpoint_minutes > 0 &&
+          seconds_since(last_checkpoint) >= 60.0 * scene.output.checkpoint_minutes)))
+      checkpoint("periodic");
   }
   if (writer) writer->close(history);
   summary.end_time = s.t;

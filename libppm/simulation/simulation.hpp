@@ -5,11 +5,14 @@
 // carrying a report, after the last good state has been written.
 #pragma once
 
+#include <atomic>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "io/model_file.hpp"
 #include "io/results_file.hpp"
 #include "io/scene.hpp"
@@ -44,6 +47,19 @@ struct RunOptions {
   std::string output_path;  ///< results.h5 ("" = keep in memory only)
   int threads = 1;
   Observer* observer = nullptr;
+  /// Continue the run checkpointed in output_path (ppm-solve --restart): the state,
+  /// history and output steps up to the checkpoint are kept, the rest recomputed.
+  bool restart = false;
+  /// Polled after every step; when it becomes true the run writes a checkpoint and
+  /// throws Interrupted (SIGINT/SIGTERM in ppm-solve).
+  const std::atomic<bool>* stop = nullptr;
+};
+
+/// Thrown by run() after an interruption was requested and the checkpoint written.
+class Interrupted : public Error {
+ public:
+  explicit Interrupted(const std::string& what) : Error(what) {}
+  ExitCode exit_code() const override { return ExitCode::numerical_failure; }
 };
 
 struct RunSummary {
@@ -102,6 +118,10 @@ class Simulation {
   Index broken_bond_count() const;                 ///< broken during the run (pairs)
   double critical_bond_energy(Index point) const;  ///< w_cr of the point's material
   const StepReport& last_step() const;
+
+  /// Test hook: called with (step about to be solved, residual) after every residual
+  /// evaluation, so tests can inject NaN or divergence. Empty by default.
+  void set_residual_hook(std::function<void(Index, std::span<double>)> hook);
 
  private:
   struct Impl;

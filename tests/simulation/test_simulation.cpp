@@ -3,7 +3,9 @@
 // unknown counts of a dry scene.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <limits>
 
 #include "core/error.hpp"
 #include "scene_util.hpp"
@@ -88,6 +90,125 @@ TEST(Simulation, TooLargeStepIsCutBackAndCompletes) {
   // The final state satisfies the prescribed displacement.
   const auto u = sim.displacement();
   for (Index p : model.sets.at("top")) EXPECT_NEAR(u[p * 2 + 1], 8.0e-4, 1e-15);
+}
+
+}  // namespace
+}  // namespace ppm::simulation
+
+namespace ppm::simulation {
+namespace {
+
+/// A pre-cracked plate pulled apart fast enough to break bonds within a few steps.
+std::string cracking_scene(int checkpoint_every) {
+  return test::plate_scene(
+      0.03, 0.03, 0.001, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
+      test::elastic_material() + "    fracture: {energy_release_rate: 2.0}\n",
+      "physics: {fluid: none}\nboundary_conditions:\n"
+      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+      "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n"
+      "time: {end: 12, step: 1}\n"
+      "output: {every: 3, fields: [displacement, damage, dissipated_energy], checkpoint_every: " +
+          std::to_string(checkpoint_every) + ", checkpoint_minutes: 0}\n");
+}
+
+class StopAt final : public Observer {
+ public:
+  StopAt(Index step, std::atomic<bool>& flag) : step_(step), flag_(flag) {}
+  void on_step(const StepReport& r, double) override {
+    if (r.step == step_) flag_.store(true);
+  }
+
+ private:
+  Index step_;
+  std::atomic<bool>& flag_;
+};
+
+TEST(Restart, InterruptedAndRestartedRunEqualsUninterruptedBitwise) {
+  const std::string dir = std::string(PPM_BINARY_DIR) + "/tests/simulation";
+  const std::string full = dir + "/restart_full.h5", part = dir + "/restart_part.h5";
+  const auto scene = io::parse_scene_text(cracking_scene(4), "restart.yaml");
+  const auto model = build_model(scene);
+  {
+    Simulation sim(scene, model);
+    RunOptions ro;
+    ro.output_path = full;
+    const auto summary = sim.run(ro);
+    ASSERT_GT(summary.broken_bonds, 0) << "the scene must break bonds to test much";
+  }
+  {
+    Simulation sim(scene, model);
+    std::atomic<bool> stop{false};
+    StopAt observer(7, stop);
+    RunOptions ro;
+    ro.output_path = part;
+    ro.stop = &stop;
+    ro.observer = &observer;
+    EXPECT_THROW(sim.run(ro), Interrupted);
+  }
+  {
+    io::ResultsReader r(part);
+    ASSERT_TRUE(r.has_checkpoint());
+    EXPECT_EQ(r.checkpoint().note, "interrupted");
+    EXPECT_EQ(r.history().rows(), 7);
+  }
+  {
+    Simulation sim(scene, model);
+    RunOptions ro;
+    ro.output_path = part;
+    ro.restart = true;
+    sim.run(ro);
+  }
+  io::ResultsReader a(full), b(part);
+  EXPECT_FALSE(b.has_checkpoint());
+  ASSERT_EQ(a.steps(), b.steps());
+  for (Index k : a.steps()) {
+    const auto sa = a.read_step(k), sb = b.read_step(k);
+    EXPECT_EQ(sa.broken, sb.broken) << "step " << k;
+    for (const auto& [name, f] : sa.fields)
+      EXPECT_EQ(f.values, sb.fields.at(name).values) << name << " at step " << k;
+  }
+  const auto ha = a.history(), hb = b.history();
+  EXPECT_EQ(ha.scalars.at("stored_energy"), hb.scalars.at("stored_energy"));
+  EXPECT_EQ(ha.scalars.at("broken_bonds"), hb.scalars.at("broken_bonds"));
+  EXPECT_EQ(ha.reactions.at("top"), hb.reactions.at("top"));
+}
+
+TEST(Failure, ForcedNaNCutsBackThenWritesARestartableLastGoodState) {
+  const std::string path = std::string(PPM_BINARY_DIR) + "/tests/simulation/nan.h5";
+  const auto scene = io::parse_scene_text(cracking_scene(0), "nan.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  int calls = 0;
+  sim.set_residual_hook([&](Index step, std::span<double> r) {
+    if (step == 5) {
+      r[931] = std::numeric_limits<double>::quiet_NaN();  // point 465, y (interior)
+      ++calls;
+    }
+  });
+  RunOptions ro;
+  ro.output_path = path;
+  try {
+    sim.run(ro);
+    FAIL() << "a NaN on every try must fail the run";
+  } catch (const NumericalError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("not finite"), std::string::npos) << what;
+    EXPECT_NE(what.find("point 465"), std::string::npos) << what;
+    EXPECT_NE(what.find("cut-backs"), std::string::npos) << what;
+  }
+  EXPECT_EQ(calls, scene.time.max_cutbacks + 1);  // every try failed at its first residual
+  io::ResultsReader r(path);
+  ASSERT_TRUE(r.has_checkpoint());
+  const auto cp = r.checkpoint();
+  EXPECT_NE(cp.note.find("failure"), std::string::npos);
+  EXPECT_DOUBLE_EQ(cp.scalars.at("time"), 4.0);  // last good state: step 4
+  // Restart without the fault completes.
+  Simulation again(scene, model);
+  RunOptions rr;
+  rr.output_path = path;
+  rr.restart = true;
+  again.run(rr);
+  EXPECT_NEAR(again.time(), 12.0, 1e-12);
 }
 
 }  // namespace

@@ -1,0 +1,3 @@
+// Ends with Exit, which gmsh runs by ending the process: refused before gmsh.
+Include "rectangle.geo";
+Exit;

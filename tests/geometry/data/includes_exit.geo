@@ -1,0 +1,2 @@
+// Includes a file that calls Exit.
+Include "calls_exit.geo";

@@ -1,0 +1,22 @@
+// Rectangle [0, 1] x [0, 0.5] split at x = 0.4 into two surfaces sharing a curve
+// (built-in kernel): physical surfaces "left_part" and "right_part".
+lc = 0.1;
+Point(1) = {0, 0, 0, lc};
+Point(2) = {0.4, 0, 0, lc};
+Point(3) = {1, 0, 0, lc};
+Point(4) = {1, 0.5, 0, lc};
+Point(5) = {0.4, 0.5, 0, lc};
+Point(6) = {0, 0.5, 0, lc};
+Line(1) = {1, 2};
+Line(2) = {2, 3};
+Line(3) = {3, 4};
+Line(4) = {4, 5};
+Line(5) = {5, 6};
+Line(6) = {6, 1};
+Line(7) = {2, 5};
+Curve Loop(1) = {1, 7, 5, 6};
+Curve Loop(2) = {2, 3, 4, -7};
+Plane Surface(1) = {1};
+Plane Surface(2) = {2};
+Physical Surface("left_part") = {1};
+Physical Surface("right_part") = {2};
