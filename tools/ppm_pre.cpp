@@ -10,6 +10,7 @@
 #include "io/model_file.hpp"
 #include "io/scene.hpp"
 #include "simulation/model_builder.hpp"
+#include "simulation/resources.hpp"
 #if PPM_WITH_GEOMETRY
 #include "geometry/cad_backend.hpp"
 #endif
@@ -31,6 +32,11 @@ int main(int argc, char** argv) {
   return ppm::cli::guarded_main("ppm-pre", [&]() {
     const auto scene = ppm::io::load_scene(scene_path);
     for (const auto& w : scene.warnings) spdlog::warn("{}", w);
+    if (const auto n = ppm::simulation::estimate_point_count(scene); n > 0) {
+      auto e = ppm::simulation::estimate_memory(scene, n);
+      e.tangent_bytes = e.factor_bytes = 0;  // ppm-pre builds families only
+      ppm::simulation::check_memory(scene, e);
+    }
 #if PPM_WITH_GEOMETRY
     const auto cad = ppm::geometry::cad_backend();
     auto model = ppm::simulation::build_model(scene, &cad);

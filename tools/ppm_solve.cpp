@@ -18,6 +18,7 @@
 #include "io/results_file.hpp"
 #include "io/scene.hpp"
 #include "simulation/model_builder.hpp"
+#include "simulation/resources.hpp"
 #include "simulation/simulation.hpp"
 
 namespace {
@@ -79,6 +80,12 @@ int main(int argc, char** argv) {
   return ppm::cli::guarded_main("ppm-solve", [&]() {
     const auto scene = ppm::io::load_scene(scene_path);
     for (const auto& w : scene.warnings) spdlog::warn("{}", w);
+    // Refuse a scene that cannot fit before allocating anything.
+    if (const auto n = ppm::simulation::estimate_point_count(scene); n > 0) {
+      const auto e = ppm::simulation::estimate_memory(scene, n);
+      if (check) spdlog::info("memory estimate (upper bound): {}", e.describe());
+      else ppm::simulation::check_memory(scene, e);
+    }
     ppm::io::Model model;
     if (!restart.empty() && !check) {
       model = ppm::io::ResultsReader(restart).model();  // the run's own model
@@ -96,6 +103,9 @@ int main(int argc, char** argv) {
                    model_path.empty() ? "" : " (model " + model_path + " matches)");
       return 0;
     }
+    const auto estimate = ppm::simulation::estimate_memory(scene, model.points.size());
+    ppm::simulation::check_memory(scene, estimate);
+    spdlog::info("memory estimate: {}", estimate.describe());
     if (threads <= 0)
       threads = scene.solver.threads > 0 ? scene.solver.threads : omp_get_num_procs();
     omp_set_num_threads(threads);

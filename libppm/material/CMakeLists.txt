@@ -1,1 +1,1 @@
-ppm_add_layer(material SOURCES elastic.cpp DEPENDS ppm::core)
+ppm_add_layer(material SOURCES elastic.cpp retention.cpp DEPENDS ppm::core)

@@ -36,6 +36,12 @@
 //    m_v > 0) and only their water force takes that fallback.
 //  * f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>), gathered per point (pass 2) from the
 //    per-point kinematics of pass 1; the tangent is assembled by rows the same way.
+//  * Undrained coupling (WaterLoad::d_saturation_pressure_d_volumetric_strain, design
+//    §6.4): with (S p)_i a function of eps_v,i = tr F_i - dim, whose derivative with
+//    respect to u_b is g_ib (g_ij = V_j wk_b, g_ii = -h_i, as in dF/du), the water part of
+//    f_int,i = V_i sum_j V_j (S T_w,ij - S T_w,ji) gains the rank-1 terms
+//    V_i c_i (W_i hw_i) (x) g_ib (own) and -V_i V_j omega_ji c_j (W_j K_w,j^-1 xi_ji) (x) g_jb
+//    (neighbour j, every bond, broken included), c = d(S p)/d eps_v.
 #include "physics/mechanics.hpp"
 
 #include <Eigen/Dense>
@@ -231,7 +237,9 @@ struct Mechanics::Impl {
   mutable std::vector<double> by;            ///< [nb] |Y|
   mutable std::vector<double> be;            ///< [nb] e
   mutable std::vector<double> sp;            ///< [n] S p
+  mutable std::vector<double> dsp;           ///< [n] d(S p)/d eps_v (undrained coupling)
   mutable std::vector<double> wpoint;        ///< [n] energy density
+  mutable bool has_dsp = false;              ///< the last water load carried a slope
   bool any_ordinary = false;
 
   // Tangent pattern (built lazily, once).
@@ -267,6 +275,8 @@ struct Mechanics::Impl {
   void own_tangent(Index i, double fac, double* buf, const Index* slot_of) const;
   template <int D>
   void neighbor_tangent(Index j, Index r, double fac, double* buf, const Index* slot_of) const;
+  template <int D>
+  void coupling_tangent(Index i, double* buf, const Index* slot_of) const;
   void build_pattern() const;
 
   double ordinary_t(Index k, Index b, double e) const {
@@ -391,6 +401,7 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
   has_aw.assign(n, 0);
   theta.assign(n, 0.0);
   sp.assign(n, 0.0);
+  dsp.assign(n, 0.0);
   wpoint.assign(n, 0.0);
   if (any_ordinary) {
     zord.assign(n * dim, 0.0);
@@ -496,6 +507,14 @@ void Mechanics::Impl::update_all() {
 }
 
 void Mechanics::Impl::set_water(const WaterLoad& water) const {
+  const auto& slope = water.d_saturation_pressure_d_volumetric_strain;
+  has_dsp = !slope.empty();
+  if (has_dsp) {
+    if (static_cast<Index>(slope.size()) != n) {
+      throw InputError("", "mechanics: water load slope must have one value per point");
+    }
+    std::copy(slope.begin(), slope.end(), dsp.begin());
+  }
   if (water.saturation_pressure.empty()) {
     std::fill(sp.begin(), sp.end(), 0.0);
     return;
@@ -1019,6 +1038,49 @@ void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf
   }
 }
 
+// Adds the undrained-coupling rows of point i (header comment): d f_int,i / d u_b through
+// (S p)(eps_v(u)) at i and at each neighbour j. W is the water factor of pass 1 (identity
+// except neo-Hookean); degenerate points have g = 0 (F = I), so they add nothing.
+template <int D>
+void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_of) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  auto blk = [&](Index p) { return buf + slot_of[p] * D2; };
+  // Adds v (x) g_kb over the closed family of point k.
+  auto spread = [&](Index k, const double* v) {
+    const double* hk = h.data() + k * D;
+    double* kk = blk(k);
+    for (int x = 0; x < D; ++x)
+      for (int q = 0; q < D; ++q) kk[x * D + q] -= v[x] * hk[q];
+    for (Index d = fam.begin(k); d < fam.end(k); ++d) {
+      if (broken[d]) continue;
+      const double vb = vol[fam.neighbors[d]];
+      const double* g = wk.data() + d * D;
+      double* kb = blk(fam.neighbors[d]);
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q) kb[x * D + q] += v[x] * vb * g[q];
+    }
+  };
+  const double vi = vol[i];
+  if (shape_ok[i] && dsp[i] != 0.0) {
+    double v[D];
+    matvec<D>(wt.data() + i * D2, hw.data() + i * D, v);
+    for (int x = 0; x < D; ++x) v[x] *= vi * dsp[i];
+    spread(i, v);
+  }
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    const Index j = fam.neighbors[b];
+    if (!shape_ok[j] || dsp[j] == 0.0) continue;
+    const Index r = fam.reverse[b];
+    double a[D], v[D];
+    matvec<D>(kinv_w.data() + j * D2, xi.data() + r * D, a);
+    matvec<D>(wt.data() + j * D2, a, v);
+    const double c = -vi * vol[j] * omega[r] * dsp[j];
+    for (int x = 0; x < D; ++x) v[x] *= c;
+    spread(j, v);
+  }
+}
+
 void Mechanics::Impl::build_pattern() const {
   if (have_pattern) return;
   adj_off.assign(n + 1, 0);
@@ -1101,6 +1163,7 @@ void Mechanics::Impl::tangent_rows(linalg::CsrMatrix& k) const {
       const Index j = fam.neighbors[b];
       neighbor_tangent<D>(j, fam.reverse[b], vi * vol[j], buf, slot_of);
     }
+    if (has_dsp) coupling_tangent<D>(i, buf, slot_of);
     for (int x = 0; x < D; ++x) {
       double* out = k.val.data() + k.row_ptr[i * D + x];
       for (Index s = 0; s < na; ++s)

@@ -43,6 +43,12 @@ struct MechanicsOptions {
 /// water force needs) [Pa]. Empty spans mean a dry scene.
 struct WaterLoad {
   std::span<const double> saturation_pressure;  ///< [Pa] S_r p_w per point
+  /// Undrained coupling (design §6.4): per point d(S_r p~)/d eps_v [Pa], the slope of the
+  /// water load with respect to the point's volumetric strain eps_v,i = tr(F_i) - dim
+  /// (F of deformation_gradient(): the identity, hence eps_v = 0, at degenerate points).
+  /// When given, tangent() adds the derivative of the water force through eps_v(u)
+  /// (a rank-1 term per point); internal_force() does not read it. Empty: no coupling.
+  std::span<const double> d_saturation_pressure_d_volumetric_strain{};
 };
 
 /// Points whose shape tensor was degenerate at the last update_bonds().

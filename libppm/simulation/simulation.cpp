@@ -167,6 +167,7 @@ struct Simulation::Impl {
   double e_kin = 0.0;
   double d_total = 0.0;
   Index broken_count = 0;
+  Index isolated = 0;  // points frozen because all their bonds broke
   StepReport last;
 
   // Step scratch.
@@ -326,6 +327,7 @@ struct Simulation::Impl {
     no.line_search = s.solver.line_search;
     newton = std::make_unique<solver::Newton>(no, *linear);
 
+    if (!inertia) freeze_isolated_points();
     evaluate_external(0.0, f_ext_n);
     e_stored = mech->stored_energy(u);
 
@@ -451,6 +453,7 @@ struct Simulation::Impl {
     if (fracture && new_total > 0) {
       mech->update_bonds(broken);
       system->bump_version();
+      if (!inertia) freeze_isolated_points();
     }
     e_stored = mech->stored_energy(u);
     rep.new_broken_bonds = new_total;
@@ -501,6 +504,25 @@ struct Simulation::Impl {
         }
       }
     }
+    return count;
+  }
+
+  /// Quasi-static only: a point whose bonds are all broken has no stiffness and no
+  /// equilibrium position; it is held where it is (its dofs become constrained) so the
+  /// tangent stays nonsingular. Returns the number of points newly frozen.
+  Index freeze_isolated_points() {
+    const auto& fam = model.family;
+    auto& cons = system->constrained_mut();
+    Index count = 0;
+    for (Index i = 0; i < n_points; ++i) {
+      if (cons[i * dim]) continue;
+      bool intact = false;
+      for (Index b = fam.begin(i); b < fam.end(i) && !intact; ++b) intact = !broken[b];
+      if (intact) continue;
+      for (int c = 0; c < dim; ++c) cons[i * dim + c] = 1;
+      ++count;
+    }
+    isolated += count;
     return count;
   }
 
@@ -600,6 +622,7 @@ struct Simulation::Impl {
     mech->update_bonds(broken);
     system->bump_version();
     newton->invalidate();
+    if (!inertia) freeze_isolated_points();
   }
 
   std::vector<double> damage() const {

@@ -84,7 +84,18 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
       if (stale) {
         system.jacobian(x, jacobian_);
         linalg::apply_dirichlet(jacobian_, constrained, system.dirichlet_diagonal());
-        linear_.factorize(jacobian_);
+        try {
+          linear_.factorize(jacobian_);
+        } catch (const NumericalError&) {
+          // A positive semidefinite tangent with a null space (a fragment detached from
+          // every support): shift the diagonal by 1e-10 of the typical stiffness, which
+          // pins the free modes without changing the solution of the rest visibly.
+          const double shift = 1e-10 * system.dirichlet_diagonal();
+          for (Index i = 0; i < n; ++i)
+            if (!constrained[i]) jacobian_.val[jacobian_.find(i, i)] += shift;
+          linear_.factorize(jacobian_);
+          ++report.regularized;
+        }
         have_factorization_ = true;
         factorized_version_ = system.jacobian_version();
         since_factorization = 0;

@@ -49,6 +49,7 @@ struct NewtonReport {
   int iterations = 0;
   int factorizations = 0;
   int linear_iterations = 0;
+  int regularized = 0;  ///< factorizations that needed a diagonal shift (null space)
   double initial_residual = 0.0;
   double final_residual = 0.0;
   std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first

@@ -1,1 +1,1 @@
-ppm_add_test(test_physics SOURCES test_mechanics.cpp LIBS ppm::physics LABELS unit verification)
+ppm_add_test(test_physics SOURCES test_mechanics.cpp test_flow.cpp LIBS ppm::physics LABELS unit verification)

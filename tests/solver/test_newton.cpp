@@ -78,7 +78,9 @@ TEST(Newton, QuadraticConvergenceOnCubicChain) {
   ASSERT_GE(r.size(), 4u);
   const std::size_t k = r.size() - 2;
   const double order = std::log(r[k + 1] / r[k]) / std::log(r[k] / r[k - 1]);
-  if (r[k + 1] > 1e-15) EXPECT_GE(order, 1.8);
+  if (r[k + 1] > 1e-15) {
+    EXPECT_GE(order, 1.8);
+  }
   EXPECT_EQ(rep.factorizations, rep.iterations);  // Jacobian depends on x
   std::vector<double> res(20);
   sys.residual(x, res);

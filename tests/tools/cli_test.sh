@@ -99,6 +99,89 @@ PY
     expect_code 2 "$bin/ppm-post" info "$work/garbage.h5"
     [[ ! -e "$work/r.h5" && ! -e "$work/r.h5.tmp" ]] || fail "a results file was written"
     ;;
+  too-big)
+    # A 3D scene of ~1e10 points is refused before allocation, with the estimate shown.
+    cat >"$work/big.yaml" <<'YAML'
+ppm: 1
+dimension: 3
+geometry:
+  domain: {box: {min: [0, 0, 0], max: [2.0, 2.0, 2.0]}}
+  spacing: 1.0e-3
+  horizon_ratio: 3
+  sets:
+    bottom: {box: {min: [-1, -1, -1], max: [3, 0.0011, 3]}}
+materials:
+  rock: {model: correspondence_elastic, bulk_modulus: 1.0e9, shear_modulus: 0.6e9}
+physics: {fluid: none}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0, z: 0}}
+time: {end: 1, step: 1}
+YAML
+    expect_code 0 "$bin/ppm-solve" --check "$work/big.yaml"
+    expect_code 2 "$bin/ppm-solve" "$work/big.yaml" -o "$work/r.h5"
+    grep -q "would need about" "$work/err" || { cat "$work/err" >&2; fail "no memory estimate in the message"; }
+    grep -q "GiB" "$work/err" || fail "estimate not in GiB"
+    expect_code 2 "$bin/ppm-pre" "$work/big.yaml" -o "$work/m.h5"
+    [[ ! -e "$work/r.h5" && ! -e "$work/m.h5" ]] || fail "a file was written"
+    ;;
+  kill-restart)
+    # Killed with SIGKILL at three different moments (checkpoints every step, so some
+    # kills land inside a checkpoint write), restarted with --restart: results equal the
+    # uninterrupted run bitwise. SIGTERM: checkpoint written, exit 1, restartable.
+    cat >"$work/scene.yaml" <<'YAML'
+ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.04, 0.04]}}
+  spacing: 0.001
+  horizon_ratio: 3
+  cracks: [{name: c, polyline: [[-0.001, 0.02], [0.012, 0.02]]}]
+  sets:
+    bottom: {box: {min: [-1, -1], max: [1, 0.00101]}}
+    top: {box: {min: [-1, 0.03899], max: [1, 1]}}
+materials:
+  rock: {model: correspondence_elastic, bulk_modulus: 1.0e9, shear_modulus: 0.6e9, solid_density: 2000, porosity: 0.1, fracture: {energy_release_rate: 2.0}}
+physics: {fluid: none}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}}
+time: {end: 30, step: 1}
+output: {every: 5, fields: [displacement, damage, dissipated_energy], checkpoint_every: 1, checkpoint_minutes: 0}
+YAML
+    expect_code 0 "$bin/ppm-solve" "$work/scene.yaml" -o "$work/full.h5" --threads 1
+    for delay in 0.3 0.9 1.7; do
+      rm -f "$work/run.h5" "$work/run.h5.tmp" "$work/run.h5.part"
+      "$bin/ppm-solve" "$work/scene.yaml" -o "$work/run.h5" --threads 1 >/dev/null 2>&1 &
+      pid=$!
+      for _ in $(seq 1 200); do [[ -f "$work/run.h5" ]] && break; sleep 0.02; done
+      sleep "$delay"
+      kill -9 "$pid" 2>/dev/null
+      wait "$pid" 2>/dev/null
+      [[ -f "$work/run.h5" ]] || fail "no checkpoint before the kill at +$delay s"
+      if "$bin/ppm-post" diff "$work/full.h5" "$work/run.h5" >/dev/null 2>&1; then
+        echo "note: run finished before the kill at +$delay s" >&2
+      else
+        expect_code 0 "$bin/ppm-solve" "$work/scene.yaml" --restart "$work/run.h5" --threads 1
+      fi
+      expect_code 0 "$bin/ppm-post" diff "$work/full.h5" "$work/run.h5"
+      grep -q "identical (bitwise)" "$work/out" || fail "restart after kill at +$delay s differs"
+    done
+    # SIGTERM: a checkpoint and exit code 1 with a clear message.
+    rm -f "$work/run.h5"
+    "$bin/ppm-solve" "$work/scene.yaml" -o "$work/run.h5" --threads 1 >"$work/out" 2>"$work/err" &
+    pid=$!
+    for _ in $(seq 1 200); do [[ -f "$work/run.h5" ]] && break; sleep 0.02; done
+    kill -TERM "$pid"
+    wait "$pid"
+    rc=$?
+    if [[ $rc == 1 ]]; then
+      grep -q "interrupted" "$work/err" || fail "SIGTERM message missing"
+      expect_code 0 "$bin/ppm-solve" "$work/scene.yaml" --restart "$work/run.h5" --threads 1
+    else
+      [[ $rc == 0 ]] || { cat "$work/err" >&2; fail "SIGTERM exit code $rc"; }
+    fi
+    expect_code 0 "$bin/ppm-post" diff "$work/full.h5" "$work/run.h5"
+    ;;
   *)
     fail "unknown case $case"
     ;;

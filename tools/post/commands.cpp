@@ -12,6 +12,10 @@ std::vector<Command> register_commands(CLI::App& app) {
   out.push_back(add_load_curve(app));
   out.push_back(add_energy(app));
   out.push_back(add_history(app));
+  out.push_back(add_diff(app));
+  out.push_back(add_crack_path(app));
+  out.push_back(add_aperture(app));
+  out.push_back(add_compare(app));
 #if PPM_POST_VTK
   for (auto& c : add_vtk_commands(app)) out.push_back(std::move(c));
 #endif

@@ -20,5 +20,9 @@ Command add_info(CLI::App& app);
 Command add_load_curve(CLI::App& app);
 Command add_energy(CLI::App& app);
 Command add_history(CLI::App& app);
+Command add_diff(CLI::App& app);
+Command add_crack_path(CLI::App& app);  ///< crack_commands.cpp
+Command add_aperture(CLI::App& app);
+Command add_compare(CLI::App& app);
 
 }  // namespace ppm::post

@@ -177,4 +177,93 @@ Command add_history(CLI::App& app) {
           }};
 }
 
+Command add_diff(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "diff",
+      "compare two results files: steps, every field, bond flags and history; exit 0 when "
+      "they agree within --rtol (default: bitwise), 1 when they differ");
+  struct Opts {
+    std::string a, b;
+    double rtol = 0.0;
+  };
+  auto o = std::make_shared<Opts>();
+  sub->add_option("a", o->a, "results.h5")->required();
+  sub->add_option("b", o->b, "results.h5")->required();
+  sub->add_option("--rtol", o->rtol, "relative tolerance (to each array's max |value|)");
+  return {sub, [o]() {
+            io::ResultsReader ra(o->a), rb(o->b);
+            int differences = 0;
+            auto report = [&](const std::string& what, const std::vector<double>& x,
+                              const std::vector<double>& y) {
+              if (x.size() != y.size()) {
+                std::cout << what << ": lengths differ (" << x.size() << " vs " << y.size()
+                          << ")\n";
+                ++differences;
+                return;
+              }
+              double scale = 0.0, diff = 0.0;
+              bool bitwise = true;
+              for (std::size_t k = 0; k < x.size(); ++k) {
+                scale = std::max(scale, std::abs(x[k]));
+                const double d = std::abs(x[k] - y[k]);
+                if (!(x[k] == y[k]) && !(std::isnan(x[k]) && std::isnan(y[k]))) {
+                  bitwise = false;
+                  diff = std::max(diff, std::isfinite(d) ? d : HUGE_VAL);
+                }
+              }
+              const bool ok = bitwise || (o->rtol > 0 && diff <= o->rtol * scale);
+              if (!ok) {
+                std::cout << what << ": max |difference| " << diff << " (max |value| " << scale
+                          << ")\n";
+                ++differences;
+              }
+            };
+            if (ra.steps() != rb.steps()) {
+              std::cout << "stored steps differ\n";
+              ++differences;
+            } else {
+              for (Index k : ra.steps()) {
+                const auto sa = ra.read_step(k), sb = rb.read_step(k);
+                if (sa.broken != sb.broken) {
+                  std::cout << "step " << k << ": broken-bond sets differ\n";
+                  ++differences;
+                }
+                for (const auto& [name, f] : sa.fields) {
+                  auto it = sb.fields.find(name);
+                  if (it == sb.fields.end()) {
+                    std::cout << "step " << k << ": field " << name << " only in " << o->a << "\n";
+                    ++differences;
+                    continue;
+                  }
+                  report("step " + std::to_string(k) + " " + name, f.values, it->second.values);
+                }
+              }
+            }
+            const auto ha = ra.history(), hb = rb.history();
+            for (const auto& [name, col] : ha.scalars) {
+              if (name == "step_wall_time") continue;  // wall time is never reproducible
+              auto it = hb.scalars.find(name);
+              if (it == hb.scalars.end()) {
+                std::cout << "history " << name << " only in " << o->a << "\n";
+                ++differences;
+                continue;
+              }
+              report("history " + name, col, it->second);
+            }
+            for (const auto& [set, col] : ha.reactions) {
+              auto it = hb.reactions.find(set);
+              if (it == hb.reactions.end()) {
+                std::cout << "history reaction/" << set << " only in " << o->a << "\n";
+                ++differences;
+                continue;
+              }
+              report("history reaction/" + set, col, it->second);
+            }
+            std::cout << (differences == 0 ? "identical" : "different") << " ("
+                      << (o->rtol > 0 ? "rtol " + std::to_string(o->rtol) : std::string("bitwise"))
+                      << ")\n";
+            return differences == 0 ? 0 : 1;
+          }};
+}
+
 }  // namespace ppm::post

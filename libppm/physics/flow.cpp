@@ -1,0 +1,771 @@
+// Bulk water flow (paper (3), (12)-(17), (84), (95)-(99); design §6.1, §6.3, §6.4). The
+// residual, the flow state and its stabilization, the storage and the degenerate-point
+// conductance are documented in flow.hpp.
+//
+// Notation per bond b = (i -> j): xi = x_j - x_i (minimum image), rho = 1 - broken_b,
+// omega of point i's material, w_b = rho omega K_i^-1 xi (0 at degenerate points),
+// h_i = sum_j V_j w_b, z_i = sum_j rho omega V_j xi, wsum_i = sum_j rho omega V_j,
+// G_m = d grad Phi_i / d p_m = V_m w_b (m = j), -h_i (m = i). Per call, pass 1 (per point i)
+// evaluates the retention state, grad Phi_i and the volume flow states Qh_b of i's bonds;
+// pass 2 gathers sum_j rho (Qh_ij - Qh_ji) V_j. The tangent is assembled by rows: row i
+// holds d/dp_m of the states of i (own part, m in the closed family of i) and of the
+// reverse states of i's neighbours j (m in the closed family of j).
+#include "physics/flow.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "core/error.hpp"
+
+namespace ppm::physics {
+
+namespace {
+
+inline int thread_id() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+
+template <int D>
+inline double dot(const double* a, const double* b) {
+  double s = 0.0;
+  for (int k = 0; k < D; ++k) s += a[k] * b[k];
+  return s;
+}
+
+struct MaterialConstants {
+  double rho_w = 0.0;
+  double mobility = 0.0;  ///< k / mu [m^2/(Pa s)]
+  double kb = 0.0;        ///< 6 k / (mu pi delta^(dim+1)): kh_b per unit k_r
+  double gs = 0.0;
+  double kw = 0.0;
+  double phi0 = 0.0;
+  material::Influence influence = material::Influence::constant;
+  material::RetentionModel retention;
+  bool saturated = true;
+};
+
+}  // namespace
+
+struct Flow::Impl {
+  const discretization::Points& pts;
+  const discretization::Family& fam;
+  std::vector<MaterialConstants> mats;
+  std::vector<std::int32_t> mat_of;
+  FlowOptions opt;
+  discretization::FamilyOptions fam_opt;
+  int dim = 2;
+  Index n = 0;
+  Index nb = 0;
+  int nt = 1;
+  double horizon_volume = 0.0;
+  bool all_saturated = true;
+
+  // Per bond, fixed.
+  std::vector<double> xi;     ///< [nb*dim]
+  std::vector<double> len;    ///< [nb]
+  std::vector<double> omega;  ///< [nb]
+  std::vector<double> grav;   ///< [nb] rho_w g . xi [Pa]
+  // Per point, fixed.
+  std::vector<double> omega0;  ///< [n] sum over all bonds of omega V_j
+  std::vector<double> cst0;    ///< [n] c_i / k_r = G_s (kb / delta) V_H / omega0_i
+  std::vector<double> kap0;    ///< [n] kappa_i / k_r = kb V_H / (2 omega0_i)
+
+  // Bond state.
+  std::vector<std::uint8_t> broken;  ///< [nb]
+  std::vector<double> w;             ///< [nb*dim]
+  std::vector<double> h;             ///< [n*dim]
+  std::vector<double> z;             ///< [n*dim]
+  std::vector<double> wsum;          ///< [n]
+  std::vector<std::uint8_t> ok;      ///< [n]
+  std::vector<Index> degenerate;
+
+  // Per-call scratch.
+  mutable std::vector<double> sat, dsat, kr, dkr;  ///< [n] retention state
+  mutable std::vector<double> grad;                ///< [n*dim] grad Phi
+  mutable std::vector<double> qh;                  ///< [nb] Qh_b
+  mutable std::vector<double> rsum;  ///< [n] sum rho omega V_j R_b (regular), sum rho omega
+                                     ///< V_j Phi_b / |xi_b| (degenerate)
+  mutable std::vector<double> div;   ///< [n]
+
+  // Tangent pattern.
+  mutable bool have_pattern = false;
+  mutable linalg::CsrMatrix pattern;
+  mutable std::vector<Index> adj_off, adj;
+  mutable std::vector<std::vector<Index>> slot;
+  mutable std::vector<std::vector<double>> rowbuf;
+
+  Impl(const discretization::Points& p, const discretization::Family& f,
+       std::vector<FlowMaterial> materials, std::vector<std::int32_t> mop, FlowOptions o);
+
+  template <int D>
+  void update_point(Index i);
+  void update_all();
+  template <int D>
+  void evaluate(const double* p) const;
+  void evaluate_any(std::span<const double> p) const {
+    if (dim == 2) {
+      evaluate<2>(p.data());
+    } else {
+      evaluate<3>(p.data());
+    }
+  }
+  void gather_divergence() const;
+  template <int D>
+  void tangent_rows(const double* p, const FlowStep& step, linalg::CsrMatrix& a) const;
+  void build_pattern() const;
+  void check_step(const FlowStep& step) const;
+
+  double lam(Index i) const { return mats[mat_of[i]].mobility * kr[i]; }
+  double dlam(Index i) const { return mats[mat_of[i]].mobility * dkr[i]; }
+};
+
+Flow::Impl::Impl(const discretization::Points& p, const discretization::Family& f,
+                 std::vector<FlowMaterial> materials, std::vector<std::int32_t> mop, FlowOptions o)
+    : pts(p), fam(f), mat_of(std::move(mop)), opt(o) {
+  dim = pts.dim;
+  if (!valid_dimension(dim)) {
+    throw InputError("", "flow: dimension must be 2 or 3, got " + std::to_string(dim));
+  }
+  n = pts.size();
+  if (fam.num_points() != n) throw InputError("", "flow: family and points differ in size");
+  nb = fam.num_bonds();
+  if (static_cast<Index>(fam.reverse.size()) != nb) {
+    throw InputError("", "flow: family has no reverse-bond index");
+  }
+  if (static_cast<Index>(mat_of.size()) != n) {
+    throw InputError("", "flow: material_of_point must have one entry per point");
+  }
+  if (materials.empty()) throw InputError("", "flow: no material");
+  for (const auto id : mat_of) {
+    if (id < 0 || id >= static_cast<std::int32_t>(materials.size())) {
+      throw InputError("", "flow: material index " + std::to_string(id) + " out of range");
+    }
+  }
+  if (!(opt.horizon > 0.0)) throw InputError("", "flow: horizon must be positive");
+  nt = std::max(1, opt.threads);
+  fam_opt = discretization::resolved_options(pts, opt.family);
+  const double delta = opt.horizon;
+  horizon_volume = dim == 2 ? std::numbers::pi * delta * delta
+                            : 4.0 / 3.0 * std::numbers::pi * delta * delta * delta;
+  for (const FlowMaterial& fm : materials) {
+    auto bad = [](const std::string& what) { throw InputError("", "flow: " + what); };
+    if (!(fm.density > 0.0) || !std::isfinite(fm.density)) bad("water density must be positive");
+    if (fm.density != materials.front().density) {
+      bad("all materials must share one water density");
+    }
+    if (!(fm.viscosity > 0.0) || !std::isfinite(fm.viscosity)) bad("viscosity must be positive");
+    if (!(fm.permeability >= 0.0) || !std::isfinite(fm.permeability)) {
+      bad("permeability must be non-negative");
+    }
+    if (!(fm.bulk_modulus > 0.0) || !std::isfinite(fm.bulk_modulus)) {
+      bad("water bulk modulus must be positive and finite");
+    }
+    if (!(fm.porosity > 0.0 && fm.porosity < 1.0)) bad("porosity must lie in (0, 1)");
+    if (!(fm.stabilization >= 0.0) || !std::isfinite(fm.stabilization)) {
+      bad("stabilization must be non-negative");
+    }
+    material::validate(fm.retention);
+    MaterialConstants c;
+    c.rho_w = fm.density;
+    c.mobility = fm.permeability / fm.viscosity;
+    c.kb = 6.0 * c.mobility / (std::numbers::pi * std::pow(delta, dim + 1));
+    c.gs = fm.stabilization;
+    c.kw = fm.bulk_modulus;
+    c.phi0 = fm.porosity;
+    c.influence = fm.influence;
+    c.retention = fm.retention;
+    c.saturated = material::is_saturated(fm.retention);
+    all_saturated = all_saturated && c.saturated;
+    mats.push_back(c);
+  }
+
+  xi.resize(nb * dim);
+  len.resize(nb);
+  omega.resize(nb);
+  grav.resize(nb);
+  omega0.assign(n, 0.0);
+  cst0.assign(n, 0.0);
+  kap0.assign(n, 0.0);
+  const double* vol = pts.volume.data();
+  const double rho_g[3] = {mats.front().rho_w * opt.gravity[0], mats.front().rho_w * opt.gravity[1],
+                           mats.front().rho_w * opt.gravity[2]};
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    double w0 = 0.0;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      double* x = xi.data() + b * dim;
+      discretization::bond_vector(pts, fam_opt, i, j, x);
+      double l2 = 0.0, g = 0.0;
+      for (int a = 0; a < dim; ++a) {
+        l2 += x[a] * x[a];
+        g += rho_g[a] * x[a];
+      }
+      len[b] = std::sqrt(l2);
+      omega[b] = material::influence(m.influence, len[b], delta);
+      grav[b] = g;
+      w0 += omega[b] * vol[j];
+    }
+    omega0[i] = w0;
+    if (w0 > 0.0) {
+      cst0[i] = m.gs * (m.kb / delta) * horizon_volume / w0;
+      kap0[i] = 0.5 * m.kb * horizon_volume / w0;
+    }
+  }
+  w.assign(nb * dim, 0.0);
+  h.assign(n * dim, 0.0);
+  z.assign(n * dim, 0.0);
+  wsum.assign(n, 0.0);
+  ok.assign(n, 0);
+  sat.assign(n, 1.0);
+  dsat.assign(n, 0.0);
+  kr.assign(n, 1.0);
+  dkr.assign(n, 0.0);
+  grad.assign(n * dim, 0.0);
+  qh.assign(nb, 0.0);
+  rsum.assign(n, 0.0);
+  div.assign(n, 0.0);
+  broken.assign(nb, 0);
+  if (static_cast<Index>(fam.precut.size()) == nb) broken = fam.precut;
+  update_all();
+}
+
+template <int D>
+void Flow::Impl::update_point(Index i) {
+  using Mat = Eigen::Matrix<double, D, D>;
+  const double* vol = pts.volume.data();
+  Mat k = Mat::Zero();
+  double zz[D] = {};
+  double ws = 0.0;
+  int unbroken = 0;
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    if (broken[b]) continue;
+    const double* x = xi.data() + b * D;
+    const double wv = omega[b] * vol[fam.neighbors[b]];
+    for (int a = 0; a < D; ++a)
+      for (int c = 0; c < D; ++c) k(a, c) += wv * x[a] * x[c];
+    for (int a = 0; a < D; ++a) zz[a] += wv * x[a];
+    ws += wv;
+    ++unbroken;
+  }
+  bool good = unbroken >= D;
+  if (good) {
+    Eigen::SelfAdjointEigenSolver<Mat> es;
+    es.computeDirect(k, Eigen::EigenvaluesOnly);
+    const double lmax = es.eigenvalues()(D - 1);
+    const double lmin = es.eigenvalues()(0);
+    good = lmax > 0.0 && std::isfinite(lmax) && lmin >= opt.shape_rcond_min * lmax;
+  }
+  ok[i] = good ? 1 : 0;
+  Mat inv = Mat::Zero();
+  if (good) {
+    inv = k.inverse();
+    inv = (0.5 * (inv + inv.transpose())).eval();
+  }
+  double hh[D] = {};
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    double* g = w.data() + b * D;
+    if (broken[b] || !good) {
+      for (int a = 0; a < D; ++a) g[a] = 0.0;
+      continue;
+    }
+    const double* x = xi.data() + b * D;
+    const double vj = vol[fam.neighbors[b]];
+    for (int a = 0; a < D; ++a) {
+      double s = 0.0;
+      for (int c = 0; c < D; ++c) s += inv(a, c) * x[c];
+      g[a] = omega[b] * s;
+      hh[a] += vj * g[a];
+    }
+  }
+  for (int a = 0; a < D; ++a) {
+    h[i * D + a] = hh[a];
+    z[i * D + a] = zz[a];
+  }
+  wsum[i] = ws;
+}
+
+void Flow::Impl::update_all() {
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    if (dim == 2) {
+      update_point<2>(i);
+    } else {
+      update_point<3>(i);
+    }
+  }
+  degenerate.clear();
+  for (Index i = 0; i < n; ++i) {
+    if (!ok[i]) degenerate.push_back(i);
+  }
+}
+
+// Pass 1: retention state, grad Phi_i, Qh_b of i's bonds and rsum_i.
+template <int D>
+void Flow::Impl::evaluate(const double* p) const {
+  const double* vol = pts.volume.data();
+  std::atomic<Index> bad{-1};
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    const double pi = p[i];
+    if (!std::isfinite(pi)) bad.store(i);
+    if (!m.saturated) {
+      const material::RetentionState rs = material::evaluate(m.retention, pi);
+      sat[i] = rs.saturation;
+      dsat[i] = rs.d_saturation;
+      kr[i] = rs.relative_permeability;
+      dkr[i] = rs.d_relative_permeability;
+    }
+    double* gi = grad.data() + i * D;
+    if (ok[i]) {
+      double g[D] = {};
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const double phi = p[fam.neighbors[b]] - pi - grav[b];
+        const double wv = phi * vol[fam.neighbors[b]];
+        const double* wb = w.data() + b * D;
+        for (int a = 0; a < D; ++a) g[a] += wv * wb[a];
+      }
+      for (int a = 0; a < D; ++a) gi[a] = g[a];
+      const double lami = m.mobility * kr[i];
+      const double ci = cst0[i] * kr[i];
+      double rs = 0.0;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) {
+          qh[b] = 0.0;
+          continue;
+        }
+        const Index j = fam.neighbors[b];
+        const double phi = p[j] - pi - grav[b];
+        const double r = phi - dot<D>(g, xi.data() + b * D);
+        qh[b] = -lami * dot<D>(g, w.data() + b * D) - omega[b] * ci * r;
+        rs += omega[b] * vol[j] * r;
+      }
+      rsum[i] = rs;
+    } else {
+      for (int a = 0; a < D; ++a) gi[a] = 0.0;
+      const double kap = kap0[i] * kr[i];
+      double rs = 0.0;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) {
+          qh[b] = 0.0;
+          continue;
+        }
+        const Index j = fam.neighbors[b];
+        const double phil = (p[j] - pi - grav[b]) / len[b];
+        qh[b] = -omega[b] * kap * phil;
+        rs += omega[b] * vol[j] * phil;
+      }
+      rsum[i] = rs;
+    }
+  }
+  if (bad.load() >= 0) {
+    throw NumericalError("flow: non-finite pressure at point " + std::to_string(bad.load()));
+  }
+}
+
+// Pass 2: D_i = sum_j rho (Qh_ij - Qh_ji) V_j.
+void Flow::Impl::gather_divergence() const {
+  const double* vol = pts.volume.data();
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (broken[b]) continue;
+      s += (qh[b] - qh[fam.reverse[b]]) * vol[fam.neighbors[b]];
+    }
+    div[i] = s;
+  }
+}
+
+void Flow::Impl::check_step(const FlowStep& step) const {
+  auto need = [&](std::span<const double> s, bool required, const char* what) {
+    if ((required || !s.empty()) && static_cast<Index>(s.size()) != n) {
+      throw InputError("", std::string("flow: ") + what + " must have one value per point");
+    }
+  };
+  if (!(step.dt > 0.0)) throw InputError("", "flow: time step must be positive");
+  need(step.pressure_n, true, "pressure_n");
+  need(step.volumetric_strain_n, false, "volumetric_strain_n");
+  need(step.volumetric_rate, false, "volumetric_rate");
+  need(step.source, false, "source");
+}
+
+void Flow::Impl::build_pattern() const {
+  if (have_pattern) return;
+  adj_off.assign(n + 1, 0);
+  std::vector<std::vector<Index>> mark(nt, std::vector<Index>(n, -1));
+  // The 2 delta stencil {i} U H_i U (U_{j in H_i} H_j), counted then listed.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (auto& mk : mark) std::fill(mk.begin(), mk.end(), -1);
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 64)
+    for (Index i = 0; i < n; ++i) {
+      Index* mk = mark[thread_id()].data();
+      Index count = 0;
+      Index pos = pass == 1 ? adj_off[i] : 0;
+      auto visit = [&](Index q) {
+        if (mk[q] != i) {
+          mk[q] = i;
+          if (pass == 1) {
+            adj[pos++] = q;
+          } else {
+            ++count;
+          }
+        }
+      };
+      visit(i);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b];
+        visit(j);
+        for (Index d = fam.begin(j); d < fam.end(j); ++d) visit(fam.neighbors[d]);
+      }
+      if (pass == 0) {
+        adj_off[i + 1] = count;
+      } else {
+        std::sort(adj.begin() + adj_off[i], adj.begin() + adj_off[i + 1]);
+      }
+    }
+    if (pass == 0) {
+      for (Index i = 0; i < n; ++i) adj_off[i + 1] += adj_off[i];
+      adj.assign(adj_off[n], 0);
+    }
+  }
+  Index max_adj = 0;
+  for (Index i = 0; i < n; ++i) max_adj = std::max(max_adj, adj_off[i + 1] - adj_off[i]);
+  pattern = linalg::block_pattern(adj_off, adj, 1);
+  for (Index i = 0; i < n; ++i) {
+    if (pattern.row_ptr[i + 1] - pattern.row_ptr[i] != adj_off[i + 1] - adj_off[i] ||
+        (adj_off[i + 1] > adj_off[i] && pattern.col[pattern.row_ptr[i]] != adj[adj_off[i]])) {
+      throw NumericalError("flow: unexpected tangent pattern layout");
+    }
+  }
+  slot.assign(nt, std::vector<Index>(n, -1));
+  rowbuf.assign(nt, std::vector<double>(max_adj, 0.0));
+  have_pattern = true;
+}
+
+template <int D>
+void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::CsrMatrix& a) const {
+  const double* vol = pts.volume.data();
+  const double dt = step.dt;
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 16)
+  for (Index i = 0; i < n; ++i) {
+    const int t = thread_id();
+    Index* slot_of = slot[t].data();
+    double* buf = rowbuf[t].data();
+    const Index a0 = adj_off[i];
+    const Index na = adj_off[i + 1] - a0;
+    for (Index s = 0; s < na; ++s) slot_of[adj[a0 + s]] = s;
+    std::fill(buf, buf + na, 0.0);
+    auto at = [&](Index q) -> double& { return buf[slot_of[q]]; };
+    const MaterialConstants& m = mats[mat_of[i]];
+    const double vi = vol[i];
+
+    // Storage and volume coupling: V_i (A_n + dt vdot) m'(p), m' = C (1 + p/K_w) + S/K_w.
+    {
+      const double an =
+          m.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
+      const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
+      const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
+      at(i) += vi * (an + dt * vd) * mp;
+    }
+    const double fac = dt * vi;
+    // Own states Qh_b, b = (i -> j).
+    if (ok[i]) {
+      const double* hi = h.data() + i * D;
+      const double* zi = z.data() + i * D;
+      const double* gi = grad.data() + i * D;
+      const double lami = lam(i);
+      const double ci = cst0[i] * kr[i];
+      const double dci = cst0[i] * dkr[i];
+      at(i) += fac * (lami * dot<D>(hi, hi) - dlam(i) * dot<D>(gi, hi) +
+                      ci * (wsum[i] - dot<D>(hi, zi)) - dci * rsum[i]);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double vj = vol[j];
+        const double* wb = w.data() + b * D;
+        at(j) += fac * vj * (-lami * dot<D>(wb, hi) - ci * (omega[b] - dot<D>(wb, zi)));
+      }
+    } else {
+      const double kap = kap0[i] * kr[i];
+      double diag = -kap0[i] * dkr[i] * rsum[i];
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double c = omega[b] * kap * vol[j] / len[b];
+        at(j) -= fac * c;
+        diag += c;
+      }
+      at(i) += fac * diag;
+    }
+    // Reverse states Qh_r, r = (j -> i), of the neighbours (entering with a minus sign).
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (broken[b]) continue;
+      const Index j = fam.neighbors[b];
+      const Index r = fam.reverse[b];
+      const double f = -fac * vol[j];
+      const double phir = p[i] - p[j] - grav[r];
+      if (ok[j]) {
+        const double* hj = h.data() + j * D;
+        const double* gj = grad.data() + j * D;
+        const double* wr = w.data() + r * D;
+        const double* xr = xi.data() + r * D;
+        const double lamj = lam(j);
+        const double cj = cst0[j] * kr[j];
+        const double dcj = cst0[j] * dkr[j];
+        const double rr = phir - dot<D>(gj, xr);
+        at(j) += f * (lamj * dot<D>(hj, wr) - dlam(j) * dot<D>(gj, wr) +
+                      omega[r] * cj * (1.0 - dot<D>(hj, xr)) - dcj * omega[r] * rr);
+        for (Index d = fam.begin(j); d < fam.end(j); ++d) {
+          if (broken[d]) continue;
+          const Index l = fam.neighbors[d];
+          const double* wd = w.data() + d * D;
+          const double vl = vol[l];
+          at(l) += f * (-lamj * vl * dot<D>(wd, wr) -
+                        omega[r] * cj * ((l == i ? 1.0 : 0.0) - vl * dot<D>(wd, xr)));
+        }
+      } else {
+        const double kap = kap0[j] * kr[j];
+        const double c = omega[r] * kap / len[r];
+        at(i) += f * (-c);
+        at(j) += f * (c - kap0[j] * dkr[j] * omega[r] * phir / len[r]);
+      }
+    }
+    double* out = a.val.data() + a.row_ptr[i];
+    std::copy(buf, buf + na, out);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+
+Flow::Flow(const discretization::Points& points, const discretization::Family& family,
+           std::vector<FlowMaterial> materials, std::vector<std::int32_t> material_of_point,
+           FlowOptions options)
+    : impl_(std::make_unique<Impl>(points, family, std::move(materials),
+                                   std::move(material_of_point), options)) {}
+
+Flow::~Flow() = default;
+Flow::Flow(Flow&&) noexcept = default;
+Flow& Flow::operator=(Flow&&) noexcept = default;
+
+int Flow::dim() const {
+  return impl_->dim;
+}
+Index Flow::num_points() const {
+  return impl_->n;
+}
+Index Flow::num_dofs() const {
+  return impl_->n;
+}
+
+const std::vector<Index>& Flow::update_bonds(std::span<const std::uint8_t> broken) {
+  Impl& m = *impl_;
+  if (static_cast<Index>(broken.size()) != m.nb) {
+    throw InputError("", "flow: bond state must have one flag per bond");
+  }
+  for (Index b = 0; b < m.nb; ++b) m.broken[b] = broken[b] ? 1 : 0;
+  m.update_all();
+  return m.degenerate;
+}
+
+const std::vector<Index>& Flow::degenerate_points() const {
+  return impl_->degenerate;
+}
+
+namespace {
+void check_size(std::size_t size, Index n, const char* what) {
+  if (static_cast<Index>(size) != n) {
+    throw InputError("", std::string("flow: ") + what + " has the wrong length");
+  }
+}
+}  // namespace
+
+void Flow::residual(std::span<const double> p, const FlowStep& step, std::span<double> r) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  check_size(r.size(), m.n, "residual");
+  m.check_step(step);
+  m.evaluate_any(p);
+  m.gather_divergence();
+  const double* vol = m.pts.volume.data();
+  const double dt = step.dt;
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index i = 0; i < m.n; ++i) {
+    const MaterialConstants& c = m.mats[m.mat_of[i]];
+    const double an =
+        c.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
+    const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
+    const double src = step.source.empty() ? 0.0 : step.source[i];
+    const double pn = step.pressure_n[i];
+    const double sn = c.saturated ? 1.0 : material::evaluate(c.retention, pn).saturation;
+    // m(p) - m(p_n) = (S - S_n) + (S p - S_n p_n)/K_w: no cancellation of the 1 in
+    // 1 + p/K_w, so a saturated residual keeps its digits.
+    const double mass = m.sat[i] * (1.0 + p[i] / c.kw);
+    const double dmass = (m.sat[i] - sn) + (m.sat[i] * p[i] - sn * pn) / c.kw;
+    r[i] = vol[i] * (an * dmass + mass * dt * vd + dt * (m.div[i] - src));
+  }
+}
+
+const linalg::CsrMatrix& Flow::tangent_pattern() const {
+  impl_->build_pattern();
+  return impl_->pattern;
+}
+
+void Flow::tangent(std::span<const double> p, const FlowStep& step, linalg::CsrMatrix& a) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  m.check_step(step);
+  m.build_pattern();
+  if (a.rows != m.pattern.rows || a.nnz() != m.pattern.nnz() ||
+      static_cast<Index>(a.val.size()) != m.pattern.nnz()) {
+    throw InputError("", "flow: tangent matrix does not have tangent_pattern()");
+  }
+  m.evaluate_any(p);
+  if (m.dim == 2) {
+    m.tangent_rows<2>(p.data(), step, a);
+  } else {
+    m.tangent_rows<3>(p.data(), step, a);
+  }
+}
+
+void Flow::divergence(std::span<const double> p, std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  check_size(out.size(), m.n, "divergence output");
+  m.evaluate_any(p);
+  m.gather_divergence();
+  std::copy(m.div.begin(), m.div.end(), out.begin());
+}
+
+void Flow::potential_gradient(std::span<const double> p, std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  check_size(out.size(), m.n * m.dim, "gradient output");
+  m.evaluate_any(p);
+  std::copy(m.grad.begin(), m.grad.end(), out.begin());
+}
+
+void Flow::flux(std::span<const double> p, std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  check_size(out.size(), m.n * m.dim, "flux output");
+  m.evaluate_any(p);
+  for (Index i = 0; i < m.n; ++i) {
+    const double l = m.lam(i);
+    for (int a = 0; a < m.dim; ++a) out[i * m.dim + a] = -l * m.grad[i * m.dim + a];
+  }
+}
+
+double Flow::water_mass(std::span<const double> p, std::span<const double> eps_v) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  if (!eps_v.empty()) check_size(eps_v.size(), m.n, "eps_v");
+  double total = 0.0;
+  for (Index i = 0; i < m.n; ++i) {
+    const MaterialConstants& c = m.mats[m.mat_of[i]];
+    const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p[i]).saturation;
+    const double a = c.phi0 + (eps_v.empty() ? 0.0 : eps_v[i]);
+    total += c.rho_w * a * s * (1.0 + p[i] / c.kw) * m.pts.volume[i];
+  }
+  return total;
+}
+
+void Flow::saturation(std::span<const double> p, std::span<double> out) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  check_size(out.size(), m.n, "saturation output");
+  for (Index i = 0; i < m.n; ++i) {
+    const MaterialConstants& c = m.mats[m.mat_of[i]];
+    out[i] = c.saturated ? 1.0 : material::evaluate(c.retention, p[i]).saturation;
+  }
+}
+
+void Flow::porosity(std::span<const double> eps_v, std::span<double> out) const {
+  const Impl& m = *impl_;
+  if (!eps_v.empty()) check_size(eps_v.size(), m.n, "eps_v");
+  check_size(out.size(), m.n, "porosity output");
+  for (Index i = 0; i < m.n; ++i) {
+    const double phi0 = m.mats[m.mat_of[i]].phi0;
+    out[i] = eps_v.empty() ? phi0 : physics::porosity(phi0, eps_v[i]);
+  }
+}
+
+void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> base,
+                                  std::span<double> slope) const {
+  const Impl& m = *impl_;
+  check_size(base.size(), m.n, "predictor base");
+  check_size(slope.size(), m.n, "predictor slope");
+  check_size(step.pressure_n.size(), m.n, "pressure_n");
+  auto opt_size = [&](std::span<const double> s, const char* what) {
+    if (!s.empty()) check_size(s.size(), m.n, what);
+  };
+  opt_size(step.pressure_rate_n, "pressure_rate_n");
+  opt_size(step.volumetric_strain_n, "volumetric_strain_n");
+  opt_size(step.volumetric_rate_n, "volumetric_rate_n");
+  opt_size(step.source_n, "source_n");
+  if (!(step.dt > 0.0)) throw InputError("", "flow: time step must be positive");
+  if (!(step.beta3 > 0.0 && step.beta3 <= 1.0)) {
+    throw InputError("", "flow: beta3 must lie in (0, 1]");
+  }
+  m.evaluate_any(step.pressure_n);  // retention state at p_n, D_n
+  m.gather_divergence();
+  const double dt = step.dt, b3 = step.beta3;
+  for (Index i = 0; i < m.n; ++i) {
+    const MaterialConstants& c = m.mats[m.mat_of[i]];
+    const double eps = step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i];
+    const double phi = physics::porosity(c.phi0, eps);
+    const double storage = phi * (m.dsat[i] + m.sat[i] / c.kw);
+    if (!(storage > 0.0) || !std::isfinite(storage)) {
+      throw NumericalError("flow: non-positive undrained storage at point " + std::to_string(i));
+    }
+    const double vdn = step.volumetric_rate_n.empty() ? 0.0 : step.volumetric_rate_n[i];
+    const double pdn = step.pressure_rate_n.empty() ? 0.0 : step.pressure_rate_n[i];
+    const double src = step.source_n.empty() ? 0.0 : step.source_n[i];
+    const double sn = m.sat[i];
+    slope[i] = -sn / storage;
+    base[i] = step.pressure_n[i] +
+              (sn * (1.0 - b3) * dt * vdn - b3 * dt * (m.div[i] - src)) / storage +
+              (1.0 - b3) * dt * pdn;
+  }
+}
+
+void Flow::predictor(const UndrainedStep& step, std::span<const double> deps_v,
+                     std::span<double> p_tilde, std::span<double> dp_deps) const {
+  const Impl& m = *impl_;
+  check_size(deps_v.size(), m.n, "deps_v");
+  undrained_coefficients(step, p_tilde, dp_deps);
+  for (Index i = 0; i < m.n; ++i) p_tilde[i] += dp_deps[i] * deps_v[i];
+}
+
+void Flow::saturation_pressure(std::span<const double> p_tilde, std::span<const double> dp_deps,
+                               std::span<double> sp, std::span<double> dsp) const {
+  const Impl& m = *impl_;
+  check_size(p_tilde.size(), m.n, "p_tilde");
+  check_size(dp_deps.size(), m.n, "dp_deps");
+  check_size(sp.size(), m.n, "sp");
+  check_size(dsp.size(), m.n, "dsp");
+  for (Index i = 0; i < m.n; ++i) {
+    const MaterialConstants& c = m.mats[m.mat_of[i]];
+    material::RetentionState rs;
+    if (!c.saturated) rs = material::evaluate(c.retention, p_tilde[i]);
+    sp[i] = rs.saturation * p_tilde[i];
+    dsp[i] = (rs.saturation + p_tilde[i] * rs.d_saturation) * dp_deps[i];
+  }
+}
+
+}  // namespace ppm::physics

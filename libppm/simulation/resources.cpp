@@ -1,0 +1,99 @@
+#include "simulation/resources.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "core/error.hpp"
+#include "discretization/family.hpp"
+
+namespace ppm::simulation {
+
+std::string MemoryEstimate::describe() const {
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "%lld points, %lld bonds, %lld tangent nonzeros: families %.2f GiB + tangent "
+                "%.2f GiB + factorization %.2f GiB = %.2f GiB",
+                static_cast<long long>(points), static_cast<long long>(bonds),
+                static_cast<long long>(tangent_nonzeros), family_bytes / 1073741824.0,
+                tangent_bytes / 1073741824.0, factor_bytes / 1073741824.0,
+                total_bytes() / 1073741824.0);
+  return buf;
+}
+
+Index estimate_point_count(const io::Scene& scene) {
+  const int dim = scene.dimension;
+  const double d = scene.geometry.spacing;
+  Vec3 lo{0, 0, 0}, hi{0, 0, 0};
+  if (const auto* dom = std::get_if<discretization::Domain>(&scene.geometry.domain)) {
+    discretization::bounding_box(*dom, dim, lo, hi);
+  } else {
+    return 0;  // CAD domain: unknown until meshed (ppm-pre checks the real count)
+  }
+  double n = 1.0;
+  for (int c = 0; c < dim; ++c) n *= std::floor((hi[c] - lo[c]) / d) + 1.0;
+  double layers = 0.0;
+  for (const auto& l : scene.geometry.layers) {
+    const double t = l.thickness > 0 ? l.thickness : scene.geometry.horizon();
+    const int axis = static_cast<int>(l.side) / 2;
+    layers += n / (std::floor((hi[axis] - lo[axis]) / d) + 1.0) * std::ceil(t / d);
+  }
+  return static_cast<Index>(std::min(n + layers, 9.0e18));
+}
+
+MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
+  const int dim = scene.dimension;
+  const double m = scene.geometry.horizon_ratio;
+  MemoryEstimate e;
+  e.points = points;
+  const double family = static_cast<double>(discretization::family_stencil(dim, m).size());
+  const double n = static_cast<double>(points);
+  e.bonds = static_cast<Index>(n * family);
+  // Per bond: neighbor, reverse (8 + 8), precut and broken flags (2), bond energy (8),
+  // two pair-force vectors (2 * 8 * dim), damage weight (8).
+  const bool fracture = [&] {
+    for (const auto& mat : scene.materials)
+      if (mat.fracture) return true;
+    return false;
+  }();
+  const double per_bond = 8 + 8 + 2 + 8 + (fracture ? 8 + 16.0 * dim : 0.0);
+  e.family_bytes = n * family * per_bond + n * (8.0 * 3 * dim + 64);
+  if (!scene.physics.rigid_skeleton) {
+    // Tangent: every point within 2 delta (the correspondence stencil), dim^2 entries
+    // per block, 8 bytes value + 8 bytes column index, held three times (the operator's
+    // pattern, the Newton Jacobian, the direct solver's copy of one triangle ~ 1/2).
+    const double stencil2 = static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
+    const double nnz = n * stencil2 * dim * dim;
+    e.tangent_nonzeros = static_cast<Index>(nnz);
+    e.tangent_bytes = nnz * 16.0 * 2.5;
+    // Direct factor: nested-dissection fill of a lattice graph, nnz(L) ~ c * n_dof *
+    // stencil * log2(n_dof) in 2D and ~ n_dof^(4/3) * stencil in 3D (measured ratios on
+    // our 2D lattices are 3-6x nnz(A)/2).
+    const double ndof = n * dim;
+    const double fill = dim == 2 ? 0.5 * std::log2(std::max(ndof, 2.0))
+                                 : std::pow(std::max(ndof, 1.0), 1.0 / 3.0) / 4.0;
+    e.factor_bytes = 0.5 * nnz * std::max(fill, 1.0) * 8.0;
+  }
+  return e;
+}
+
+double physical_memory_bytes() {
+  const long pages = sysconf(_SC_PHYS_PAGES);
+  const long size = sysconf(_SC_PAGE_SIZE);
+  return pages > 0 && size > 0 ? static_cast<double>(pages) * static_cast<double>(size) : 0.0;
+}
+
+void check_memory(const io::Scene& scene, const MemoryEstimate& estimate, double fraction) {
+  const double mem = physical_memory_bytes();
+  if (mem <= 0 || estimate.total_bytes() <= fraction * mem) return;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, " exceeds %.0f%% of this machine's %.1f GiB", 100 * fraction,
+                mem / 1073741824.0);
+  throw InputError({Diagnostic{scene.file, 0, 0, "geometry.spacing",
+                               "the run would need about " + estimate.describe() + buf +
+                                   "; coarsen the spacing, shrink the domain or use a larger "
+                                   "machine"}});
+}
+
+}  // namespace ppm::simulation

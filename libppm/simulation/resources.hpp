@@ -1,0 +1,37 @@
+// Memory estimate of a run before anything is allocated (a scene too large for the
+// machine is refused with the estimate shown, instead of being killed hours later).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "io/scene.hpp"
+
+namespace ppm::simulation {
+
+struct MemoryEstimate {
+  Index points = 0;
+  Index bonds = 0;             ///< family entries (directed bonds)
+  Index tangent_nonzeros = 0;  ///< mechanical tangent (2 delta stencil), 0 without it
+  double family_bytes = 0;     ///< CSR + per-bond state
+  double tangent_bytes = 0;    ///< pattern + values, all copies the solver keeps
+  double factor_bytes = 0;     ///< sparse direct factor (fill-in model, see .cpp)
+  double total_bytes() const { return family_bytes + tangent_bytes + factor_bytes; }
+  std::string describe() const;  ///< one line, in GiB
+};
+
+/// Upper bound on the number of points of a scene's domain (bounding box / d^dim, plus
+/// boundary layers), computed without building the lattice.
+Index estimate_point_count(const io::Scene& scene);
+
+/// Estimate for `points` points of the scene's lattice (interior families assumed full).
+MemoryEstimate estimate_memory(const io::Scene& scene, Index points);
+
+/// Physical memory of this machine in bytes (0 if unknown).
+double physical_memory_bytes();
+
+/// Throws InputError (naming the scene's geometry.spacing) when the estimate exceeds
+/// `fraction` of the physical memory.
+void check_memory(const io::Scene& scene, const MemoryEstimate& estimate, double fraction = 0.85);
+
+}  // namespace ppm::simulation

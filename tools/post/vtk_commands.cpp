@@ -1,0 +1,165 @@
+#include "post/vtk_commands.hpp"
+
+#include <filesystem>
+#include <memory>
+
+#include <spdlog/spdlog.h>
+
+#include "core/error.hpp"
+#include "io/results_file.hpp"
+#include "post/render_figure.hpp"
+#include "post/render_plot.hpp"
+#include "post/vtk_export.hpp"
+
+namespace ppm::post {
+
+namespace {
+
+Command add_vtk(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "vtk",
+      "VTK XML output: .vtu per step + .pvd, broken bonds and pre-cut cracks as .vtp, "
+      "and an XDMF sidecar (.xmf) for opening results.h5 in ParaView");
+  struct Opts {
+    std::string path, out, steps = "all";
+    bool deformed = false, no_xdmf = false;
+    double scale = 1.0;
+  };
+  auto o = std::make_shared<Opts>();
+  sub->add_option("results", o->path, "results.h5")->required();
+  sub->add_option("-o,--output", o->out, "output folder (created when missing)")->required();
+  sub->add_flag("--deformed", o->deformed, "points at x + scale * displacement");
+  sub->add_option("--scale", o->scale, "displacement magnification with --deformed")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--steps", o->steps, "all (default), last, or a list: 0,10,20");
+  sub->add_flag("--no-xdmf", o->no_xdmf, "skip the XDMF sidecar");
+  return {sub, [o]() {
+            VtkExportOptions opt;
+            opt.deformed = o->deformed;
+            opt.scale = o->scale;
+            opt.xdmf = !o->no_xdmf;
+            {
+              io::ResultsReader r(o->path);
+              opt.steps = parse_steps(o->steps, r.steps(), o->path);
+            }
+            const auto summary = export_vtk(o->path, o->out, opt);
+            spdlog::info("wrote {} files for {} step(s) into {}", summary.files.size(),
+                         summary.steps.size(), std::filesystem::absolute(o->out).string());
+            return 0;
+          }};
+}
+
+Command add_render(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "render",
+      "off-screen contour map of a field to PNG (several steps or files as panels (a), (b), ...)");
+  struct Opts {
+    RenderOptions r;
+    Index step = -1;
+    std::vector<double> range, clip, size;
+    std::vector<std::string> threshold;
+    double threshold_max = std::numeric_limits<double>::infinity();
+  };
+  auto o = std::make_shared<Opts>();
+  sub->add_option("results", o->r.results, "results.h5 (several: one panel row per file)")
+      ->required();
+  sub->add_option("--field", o->r.field,
+                  "damage (default), pressure, suction, saturation, dissipated_energy, "
+                  "aperture, fracture_pressure, u_x, u_y, u_z, u_mag, name:k");
+  auto* step = sub->add_option("--step", o->step, "one output step (default: the last)");
+  sub->add_option("--steps", o->r.steps, "several steps as panels: a,b,c (or all, last)")
+      ->excludes(step);
+  sub->add_flag("--deformed", o->r.deformed, "draw on the deformed configuration");
+  sub->add_option("--scale", o->r.scale, "displacement magnification (the paper uses 50)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("-o,--output", o->r.output, "PNG file")->required();
+  sub->add_option("--title", o->r.title, "figure title");
+  sub->add_option("--range", o->range, "colour range: LO HI (display units)")->expected(2);
+  sub->add_option("--units", o->r.units, "display unit: kPa, MPa (pressure), mm, um, kJ/m^3");
+  sub->add_option("--colormap", o->r.colormap, "rainbow (default), viridis, coolwarm, gray");
+  sub->add_option("--size", o->size, "panel size in pixels: W H (default 800 600)")->expected(2);
+  sub->add_option("--columns", o->r.columns, "panels per row (default: up to 4 in one row)");
+  sub->add_option("--point-size", o->r.point_size, "glyph side in lattice spacings (default 1)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--azimuth", o->r.azimuth, "3D camera azimuth [deg] (default 30)");
+  sub->add_option("--elevation", o->r.elevation, "3D camera elevation [deg] (default 20)");
+  sub->add_option("--zoom", o->r.zoom, "3D camera zoom (default 1)")->check(CLI::PositiveNumber);
+  sub->add_option("--threshold", o->threshold,
+                  "FIELD MIN: draw only points with FIELD >= MIN (e.g. damage 0.3)")
+      ->expected(2);
+  sub->add_option("--threshold-max", o->threshold_max, "upper bound of --threshold");
+  sub->add_option("--clip", o->clip,
+                  "OX OY OZ NX NY NZ: remove the half-space the normal points into")
+      ->expected(6);
+  sub->add_flag("--xvfb", o->r.force_xvfb, "always render in a private Xvfb");
+  return {sub, [o]() {
+            RenderOptions r = o->r;
+            if (o->step >= 0) r.steps = std::to_string(o->step);
+            if (o->range.size() == 2) {
+              if (!(o->range[1] > o->range[0]))
+                throw InputError("ppm-post", "--range: need LO < HI");
+              r.range = std::make_pair(o->range[0], o->range[1]);
+            }
+            if (o->size.size() == 2) {
+              if (o->size[0] < 64 || o->size[1] < 64)
+                throw InputError("ppm-post", "--size: panels must be at least 64 x 64 pixels");
+              r.panel_width = static_cast<int>(o->size[0]);
+              r.panel_height = static_cast<int>(o->size[1]);
+            }
+            if (o->threshold.size() == 2) {
+              r.threshold_field = o->threshold[0];
+              try {
+                r.threshold_min = std::stod(o->threshold[1]);
+              } catch (const std::exception&) {
+                throw InputError("ppm-post",
+                                 "--threshold: '" + o->threshold[1] + "' is not a number");
+              }
+              r.threshold_max = o->threshold_max;
+            }
+            if (o->clip.size() == 6) {
+              std::array<double, 6> c;
+              std::copy(o->clip.begin(), o->clip.end(), c.begin());
+              if (c[3] == 0.0 && c[4] == 0.0 && c[5] == 0.0)
+                throw InputError("ppm-post", "--clip: the normal must not be zero");
+              r.clip = c;
+            }
+            render_figure(r);
+            return 0;
+          }};
+}
+
+Command add_plot(CLI::App& app) {
+  auto* sub =
+      app.add_subcommand("plot", "line plot of /history columns to vector SVG/PDF (gl2ps) or PNG");
+  auto o = std::make_shared<PlotOptions>();
+  auto size = std::make_shared<std::vector<int>>();
+  sub->add_option("results", o->results, "results.h5 (several: one line per file)")->required();
+  sub->add_option("--x", o->x, "x column (default: time)");
+  sub->add_option("--y", o->y, "y column(s): a history column or reaction/<set>:<c>")->required();
+  sub->add_option("-o,--output", o->output, "curve.svg | curve.pdf | curve.png")->required();
+  sub->add_option("--title", o->title, "plot title");
+  sub->add_option("--xlabel", o->xlabel, "x-axis title (default: column [unit])");
+  sub->add_option("--ylabel", o->ylabel, "y-axis title (default: column [unit])");
+  sub->add_option("--x-scale", o->x_factor, "multiply x by this (e.g. 1000 for mm)");
+  sub->add_option("--y-scale", o->y_factor, "multiply y by this (e.g. -1)");
+  sub->add_option("--size", *size, "W H in pixels (default 800 600)")->expected(2);
+  sub->add_flag("--xvfb", o->force_xvfb, "always render in a private Xvfb");
+  return {sub, [o, size]() {
+            PlotOptions p = *o;
+            if (size->size() == 2) p.width = (*size)[0], p.height = (*size)[1];
+            render_plot(p);
+            return 0;
+          }};
+}
+
+}  // namespace
+
+std::vector<Command> add_vtk_commands(CLI::App& app) {
+  std::vector<Command> out;
+  out.push_back(add_vtk(app));
+  out.push_back(add_render(app));
+  out.push_back(add_plot(app));
+  return out;
+}
+
+}  // namespace ppm::post
