@@ -14,10 +14,11 @@ function(ppm_add_layer name)
   endif()
 endfunction()
 
-# ppm_add_test(<name> SOURCES ... LIBS ... [LABELS unit|regression|verification|long ...])
+# ppm_add_test(<name> SOURCES ... LIBS ... [LABELS unit|regression|verification|long ...]
+#              [TIMEOUT s] [RUN_SERIAL])
 # One GoogleTest executable; every TEST becomes a ctest test carrying the labels.
 function(ppm_add_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE PPM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -25,6 +26,10 @@ function(ppm_add_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
   endif()
+  set(serial FALSE)
+  if(T_RUN_SERIAL)
+    set(serial TRUE)  # e.g. tests that start X servers must not race each other
+  endif()
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
-                       DISCOVERY_TIMEOUT 60)
+                       RUN_SERIAL ${serial} DISCOVERY_TIMEOUT 60)
 endfunction()

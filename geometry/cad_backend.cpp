@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <tuple>
 
@@ -76,6 +77,135 @@ void centre_range(double lo, double hi, double origin, double d, double tol, std
   while (origin + d * (static_cast<double>(k_lo) + 0.5) < lo - tol) ++k_lo;
   while (origin + d * (static_cast<double>(k_hi + 1) + 0.5) <= hi + tol) ++k_hi;
   while (origin + d * (static_cast<double>(k_hi) + 0.5) > hi + tol) --k_hi;
+}
+
+/// 3D points grouped into rows of equal (y, z), x non-decreasing along a row, for the
+/// row-parity inside test (Solid::classify_runs): point order[k] is the k-th of the rows.
+struct PointRows {
+  std::vector<Index> order;
+  std::vector<double> xs;    ///< x of order[k]
+  std::vector<Index> start;  ///< row r: k in [start[r], start[r+1])
+  std::vector<double> yz;    ///< (y, z) of row r
+  std::vector<std::uint8_t> inside;
+  bool worthwhile = false;  ///< rows average at least 4 points (else point by point)
+  Index num_rows() const { return static_cast<Index>(start.size()) - 1; }
+};
+
+PointRows point_rows(const discretization::Points& points) {
+  const Index n = points.size();
+  const double* x = points.x.data();
+  const auto before = [x](Index a, Index b) {
+    return std::tie(x[3 * a + 2], x[3 * a + 1], x[3 * a]) <
+           std::tie(x[3 * b + 2], x[3 * b + 1], x[3 * b]);
+  };
+  PointRows rows;
+  rows.order.resize(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) rows.order[static_cast<std::size_t>(i)] = i;
+  // The lattice fill's order (x fastest, then y, then z) needs no sort.
+  bool sorted = true;
+  for (Index i = 1; i < n && sorted; ++i) sorted = !before(i, i - 1);
+  if (!sorted) std::stable_sort(rows.order.begin(), rows.order.end(), before);
+  rows.xs.resize(static_cast<std::size_t>(n));
+  rows.inside.resize(static_cast<std::size_t>(n));
+  for (Index k = 0; k < n; ++k) {
+    const Index i = rows.order[static_cast<std::size_t>(k)];
+    rows.xs[static_cast<std::size_t>(k)] = x[3 * i];
+    if (k == 0 || x[3 * i + 1] != rows.yz[rows.yz.size() - 2] || x[3 * i + 2] != rows.yz.back()) {
+      rows.start.push_back(k);
+      rows.yz.push_back(x[3 * i + 1]);
+      rows.yz.push_back(x[3 * i + 2]);
+    }
+  }
+  rows.start.push_back(n);
+  rows.worthwhile = n >= 4 * rows.num_rows();
+  return rows;
+}
+
+/// A 3D crack mesh that is planar (every vertex within 1e-10 of its extent from the
+/// plane of its largest triangle) and tiles its convex hull (the triangles' areas sum to
+/// the hull's area within 1e-9) -- a meshed rectangle, polygon or disc's inscribed
+/// polygon -- is replaced by the hull's fan over the hull's vertices: the same closed
+/// region up to rounding, and discretization::cut_bonds tests every bond near the crack
+/// against every crack triangle, so a fan of a few triangles instead of the thousands of
+/// a mesh at size 2d is what makes a gmsh crack as cheap as an explicit polygon. Other
+/// meshes are kept as they are.
+void simplify_planar_convex(discretization::Crack& crack) {
+  const auto& v = crack.vertices;
+  if (crack.triangles.size() < 3) return;
+  const auto sub = [](const Vec3& a, const Vec3& b) {
+    return Vec3{a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  };
+  const auto cross = [](const Vec3& a, const Vec3& b) {
+    return Vec3{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  };
+  const auto dot = [](const Vec3& a, const Vec3& b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  };
+  const auto at = [&](Index k) -> const Vec3& { return v[static_cast<std::size_t>(k)]; };
+  Vec3 normal{0, 0, 0};
+  double best = 0.0, mesh_area = 0.0;
+  Vec3 lo = v[0], hi = v[0];
+  for (const auto& p : v)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], p[a]);
+      hi[a] = std::max(hi[a], p[a]);
+    }
+  for (const auto& t : crack.triangles) {
+    const Vec3 n = cross(sub(at(t[1]), at(t[0])), sub(at(t[2]), at(t[0])));
+    const double len = std::sqrt(dot(n, n));
+    mesh_area += 0.5 * len;
+    if (len > best) {
+      best = len;
+      normal = {n[0] / len, n[1] / len, n[2] / len};
+    }
+  }
+  const double extent = std::sqrt(dot(sub(hi, lo), sub(hi, lo)));
+  if (!(best > 0.0) || !(extent > 0.0)) return;
+  const Vec3& origin = v[0];
+  for (const auto& p : v)
+    if (std::abs(dot(normal, sub(p, origin))) > 1e-10 * extent) return;
+  // In-plane coordinates (e1, e2) and the convex hull (Andrew's monotone chain; collinear
+  // points dropped).
+  const Vec3 helper = std::abs(normal[0]) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  Vec3 e1 = cross(normal, helper);
+  const double l1 = std::sqrt(dot(e1, e1));
+  e1 = {e1[0] / l1, e1[1] / l1, e1[2] / l1};
+  const Vec3 e2 = cross(normal, e1);
+  struct P2 {
+    double u, w;
+    std::size_t k;
+  };
+  std::vector<P2> q;
+  q.reserve(v.size());
+  for (std::size_t k = 0; k < v.size(); ++k)
+    q.push_back({dot(sub(v[k], origin), e1), dot(sub(v[k], origin), e2), k});
+  std::sort(q.begin(), q.end(),
+            [](const P2& a, const P2& b) { return std::tie(a.u, a.w) < std::tie(b.u, b.w); });
+  const auto turn = [](const P2& o, const P2& a, const P2& b) {
+    return (a.u - o.u) * (b.w - o.w) - (a.w - o.w) * (b.u - o.u);
+  };
+  std::vector<P2> hull(2 * q.size());
+  std::size_t h = 0;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    while (h >= 2 && turn(hull[h - 2], hull[h - 1], q[i]) <= 0) --h;
+    hull[h++] = q[i];
+  }
+  for (std::size_t i = q.size() - 1, lower = h + 1; i-- > 0;) {
+    while (h >= lower && turn(hull[h - 2], hull[h - 1], q[i]) <= 0) --h;
+    hull[h++] = q[i];
+  }
+  hull.resize(h > 0 ? h - 1 : 0);
+  if (hull.size() < 3) return;
+  double hull_area = 0.0;
+  for (std::size_t i = 1; i + 1 < hull.size(); ++i)
+    hull_area += 0.5 * turn(hull[0], hull[i], hull[i + 1]);
+  if (std::abs(hull_area - mesh_area) > 1e-9 * hull_area) return;
+  std::vector<Vec3> corners;
+  for (const auto& p : hull) corners.push_back(v[p.k]);
+  crack.vertices = std::move(corners);
+  crack.triangles.clear();
+  for (Index i = 1; i + 1 < static_cast<Index>(crack.vertices.size()); ++i)
+    crack.triangles.push_back({0, i, i + 1});
 }
 
 bool all_digits(const std::string& s) {
@@ -197,7 +327,8 @@ double CadDomain::measure() const {
 std::vector<std::pair<std::string, int>> CadDomain::physical_groups() const {
   std::vector<std::pair<std::string, int>> out;
   for (const auto& g : impl_->model.physicals)
-    out.emplace_back(g.name.empty() ? "#" + std::to_string(g.tag) : g.name, g.dim);
+    out.emplace_back(g.name.empty() ? std::string(1, '#').append(std::to_string(g.tag)) : g.name,
+                     g.dim);
   return out;
 }
 
@@ -299,12 +430,21 @@ std::vector<Index> CadDomain::physical_points(const discretization::Points& poin
     for (Index i = 0; i < n; ++i)
       hit[static_cast<std::size_t>(i)] |= tmp[static_cast<std::size_t>(i)];
   };
+  std::optional<PointRows> rows;
   for (const PhysicalGroup* g : groups) {
     if (g->dim == m.dim) {
       for (int tag : g->entities)
         for (const auto& c : impl_->cells)
           if (!impl_->fallback && c.tag == tag) {
-            c.solid->classify(points.x.data(), n, m.dim, tmp.data());
+            if (m.dim == 3 && !rows) rows = point_rows(points);
+            if (m.dim == 3 && rows->worthwhile) {
+              c.solid->classify_runs(rows->xs.data(), rows->start.data(), rows->yz.data(),
+                                     rows->num_rows(), 3, rows->inside.data());
+              for (std::size_t k = 0; k < rows->order.size(); ++k)
+                tmp[static_cast<std::size_t>(rows->order[k])] = rows->inside[k];
+            } else {
+              c.solid->classify(points.x.data(), n, m.dim, tmp.data());
+            }
             merge();
           }
       continue;
@@ -368,6 +508,7 @@ discretization::Crack CadDomain::crack(const std::string& physical) const {
       }
       crack.triangles.push_back(lt);
     }
+    simplify_planar_convex(crack);
     return crack;
   }
 

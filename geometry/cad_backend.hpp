@@ -77,7 +77,10 @@ class CadDomain {
 
   /// A crack from a physical group: in 2D one physical curve (or several joined end to
   /// end) -> the open polyline of its mesh vertices in order, starting at the end with
-  /// the smaller (x, y); in 3D a physical surface -> its triangulated mesh. InputError for a
+  /// the smaller (x, y); in 3D a physical surface -> its triangulated mesh, or, for a
+  /// planar mesh that tiles its convex hull (a meshed rectangle or disc), the fan of that
+  /// hull (the same region in a few triangles: bond cutting is linear in the crack's
+  /// triangles). InputError for a
   /// group of the wrong dimension, a branching, closed or disconnected curve, or an
   /// entity without mesh.
   discretization::Crack crack(const std::string& physical) const;

@@ -41,6 +41,16 @@ class Solid {
       classify(x.data(), nx, dim, inside + r * nx);
     }
   }
+  /// The same decision for points grouped in rows of equal (y, z) (3D) / y (2D): row r
+  /// holds the points row_start[r] .. row_start[r+1]-1, with x coordinates xs[k]
+  /// non-decreasing along the row, and (y, z) / y at rows[r*(dim-1) ..]; inside[k].
+  /// row_start has num_rows + 1 entries.
+  virtual void classify_runs(const double* xs, const Index* row_start, const double* rows,
+                             Index num_rows, int dim, std::uint8_t* inside) const {
+    for (Index r = 0; r < num_rows; ++r)
+      classify_rows(xs + row_start[r], row_start[r + 1] - row_start[r], rows + r * (dim - 1), 1,
+                    dim, inside + row_start[r]);
+  }
   /// Enclosed area (2D) / volume (3D) of the boundary mesh [m^dim].
   virtual double measure() const = 0;
   /// Number of closed loops (2D) / connected surface components (3D).

@@ -121,113 +121,27 @@ class Solid3 final : public Solid {
     }
   }
 
-  // Whole rows at once: one AABB query per row (a slab of half-width 2*tol around the
-  // row's line) finds the faces that can cross the line or come within tol of it. A face
-  // crosses the line when the row's (y, z) lies strictly inside the face's projection
-  // onto the yz plane (exact 2D orientations); the crossings' x are then sorted and the
-  // points decided by parity, except points within 2*tol of a near face's x-range, which
-  // are decided exactly (distance <= tol, else exact 3D orientation per crossing face). A
-  // row that meets a projected face edge or vertex exactly goes point by point through
-  // Side_of_triangle_mesh.
-  void classify_rows(const double* xs, Index nx, const double* rows, Index num_rows, int dim,
-                     std::uint8_t* inside) const override {
-    const double tol_sq = tol_ * tol_;
+  // Whole rows at once (classify_row, below).
+  void classify_rows(const double* xs, Index nx, const double* rows, Index num_rows,
+                     int /*dim = 3*/, std::uint8_t* inside) const override {
 #pragma omp parallel
     {
-      std::vector<Mesh::Face_index> near;
-      std::vector<std::pair<double, std::size_t>> crossings;  // (x, index into near)
-      std::vector<int> crossing_sign;                         // orientation sign of its face
-      std::vector<std::array<double, 2>> windows;
+      RowScratch scratch;
 #pragma omp for schedule(dynamic, 8)
-      for (Index r = 0; r < num_rows; ++r) {
-        const double y0 = rows[2 * r], z0 = rows[2 * r + 1];
-        std::uint8_t* out = inside + r * nx;
-        std::fill(out, out + nx, std::uint8_t{0});
-        if (y0 < lo_[1] - tol_ || y0 > hi_[1] + tol_ || z0 < lo_[2] - tol_ || z0 > hi_[2] + tol_)
-          continue;
-        near.clear();
-        const double w = 2 * tol_;
-        tree_->all_intersected_primitives(
-            Box3(Point3(lo_[0] - w, y0 - w, z0 - w), Point3(hi_[0] + w, y0 + w, z0 + w)),
-            std::back_inserter(near));
-        if (near.empty()) continue;
-        crossings.clear();
-        crossing_sign.clear();
-        windows.clear();
-        bool degenerate = false;
-        const Kernel::Point_2 q(y0, z0);
-        for (std::size_t k = 0; k < near.size() && !degenerate; ++k) {
-          const auto& t = triangles_[static_cast<std::size_t>(near[k])];
-          const auto o1 = CGAL::orientation(yz(t[0]), yz(t[1]), q);
-          const auto o2 = CGAL::orientation(yz(t[1]), yz(t[2]), q);
-          const auto o3 = CGAL::orientation(yz(t[2]), yz(t[0]), q);
-          const int pos = (o1 > 0) + (o2 > 0) + (o3 > 0);
-          const int neg = (o1 < 0) + (o2 < 0) + (o3 < 0);
-          if (pos == 3 || neg == 3) {
-            // The plane n.(p - a) = 0 at (y0, z0); n_x != 0 (the projection has area).
-            const auto n = CGAL::cross_product(t[1] - t[0], t[2] - t[0]);
-            const double xc =
-                t[0].x() - (n.y() * (y0 - t[0].y()) + n.z() * (z0 - t[0].z())) / n.x();
-            crossings.emplace_back(xc, k);
-            crossing_sign.push_back(pos == 3 ? 1 : -1);
-            // The line's distance to the face is at least its distance to the plane,
-            // |x - xc| |n_x| / |n|: only |x - xc| <= w |n| / |n_x| can be within w.
-            const double reach =
-                w * std::sqrt(n.squared_length()) / std::abs(n.x()) * (1 + 1e-6) + 1e-3 * w;
-            windows.push_back({xc - reach, xc + reach});
-            continue;
-          }
-          if (pos == 0 || neg == 0) {
-            degenerate = true;  // on a projected edge or vertex, or a face parallel to x
-          }
-          const double x_lo = std::min({t[0].x(), t[1].x(), t[2].x()}) - w;
-          const double x_hi = std::max({t[0].x(), t[1].x(), t[2].x()}) + w;
-          windows.push_back({x_lo, x_hi});
-        }
-        if (degenerate) {
-          for (Index i = 0; i < nx; ++i) out[i] = point_inside(Point3(xs[i], y0, z0), tol_sq);
-          continue;
-        }
-        std::sort(crossings.begin(), crossings.end());
-        std::size_t passed = 0;  // crossings with x <= the current point's x
-        for (Index i = 0; i < nx; ++i) {
-          const double x = xs[i];
-          if (x < lo_[0] - tol_ || x > hi_[0] + tol_) continue;
-          while (passed < crossings.size() && crossings[passed].first <= x) ++passed;
-          bool in_window = false;
-          for (const auto& win : windows)
-            if (x >= win[0] && x <= win[1]) {
-              in_window = true;
-              break;
-            }
-          if (!in_window) {
-            out[i] = (crossings.size() - passed) % 2 == 1 ? 1 : 0;
-            continue;
-          }
-          const Point3 p(x, y0, z0);
-          bool in = false;
-          for (const auto f : near)
-            if (squared_distance_to(p, triangles_[static_cast<std::size_t>(f)]) <= tol_sq) {
-              in = true;
-              break;
-            }
-          if (!in) {
-            // Parity over the crossing faces, each side decided by exact orientation: the
-            // crossing lies at larger x than p when sign(n.(p - a)) = -sign(n_x).
-            bool odd = false;
-            for (std::size_t c = 0; c < crossings.size() && !in; ++c) {
-              const auto& t = triangles_[static_cast<std::size_t>(near[crossings[c].second])];
-              const auto o = CGAL::orientation(t[0], t[1], t[2], p);
-              if (o == CGAL::COPLANAR)
-                in = true;  // p is the crossing point itself
-              else if (static_cast<int>(o) == -crossing_sign[c])
-                odd = !odd;
-            }
-            in = in || odd;
-          }
-          out[i] = in ? 1 : 0;
-        }
-      }
+      for (Index r = 0; r < num_rows; ++r)
+        classify_row(xs, nx, rows[2 * r], rows[2 * r + 1], inside + r * nx, scratch);
+    }
+  }
+
+  void classify_runs(const double* xs, const Index* row_start, const double* rows, Index num_rows,
+                     int /*dim = 3*/, std::uint8_t* inside) const override {
+#pragma omp parallel
+    {
+      RowScratch scratch;
+#pragma omp for schedule(dynamic, 8)
+      for (Index r = 0; r < num_rows; ++r)
+        classify_row(xs + row_start[r], row_start[r + 1] - row_start[r], rows[2 * r],
+                     rows[2 * r + 1], inside + row_start[r], scratch);
     }
   }
 
@@ -242,6 +156,114 @@ class Solid3 final : public Solid {
   }
 
  private:
+  // One row (y0, z0) of points xs[0 .. nx), x non-decreasing: one AABB query per row (a
+  // slab of half-width 2*tol around the row's line) finds the faces that can cross the
+  // line or come within tol of it. A face crosses the line when the row's (y, z) lies
+  // strictly inside the face's projection onto the yz plane (exact 2D orientations); the
+  // crossings' x are then sorted and the points decided by parity, except points within
+  // 2*tol of a near face's x-range, which are decided exactly (distance <= tol, else exact 3D
+  // orientation per crossing face). A row that meets a projected face edge or vertex exactly goes
+  // point by point through Side_of_triangle_mesh.
+  struct RowScratch {
+    std::vector<Mesh::Face_index> near;
+    std::vector<std::pair<double, std::size_t>> crossings;  // (x, index into near)
+    std::vector<int> crossing_sign;                         // orientation sign of its face
+    std::vector<std::array<double, 2>> windows;
+  };
+
+  void classify_row(const double* xs, Index nx, double y0, double z0, std::uint8_t* out,
+                    RowScratch& scratch) const {
+    const double tol_sq = tol_ * tol_;
+    std::fill(out, out + nx, std::uint8_t{0});
+    if (y0 < lo_[1] - tol_ || y0 > hi_[1] + tol_ || z0 < lo_[2] - tol_ || z0 > hi_[2] + tol_)
+      return;
+    auto& near = scratch.near;
+    auto& crossings = scratch.crossings;
+    auto& crossing_sign = scratch.crossing_sign;
+    auto& windows = scratch.windows;
+    near.clear();
+    const double w = 2 * tol_;
+    tree_->all_intersected_primitives(
+        Box3(Point3(lo_[0] - w, y0 - w, z0 - w), Point3(hi_[0] + w, y0 + w, z0 + w)),
+        std::back_inserter(near));
+    if (near.empty()) return;
+    crossings.clear();
+    crossing_sign.clear();
+    windows.clear();
+    bool degenerate = false;
+    const Kernel::Point_2 q(y0, z0);
+    for (std::size_t k = 0; k < near.size() && !degenerate; ++k) {
+      const auto& t = triangles_[static_cast<std::size_t>(near[k])];
+      const auto o1 = CGAL::orientation(yz(t[0]), yz(t[1]), q);
+      const auto o2 = CGAL::orientation(yz(t[1]), yz(t[2]), q);
+      const auto o3 = CGAL::orientation(yz(t[2]), yz(t[0]), q);
+      const int pos = (o1 > 0) + (o2 > 0) + (o3 > 0);
+      const int neg = (o1 < 0) + (o2 < 0) + (o3 < 0);
+      if (pos == 3 || neg == 3) {
+        // The plane n.(p - a) = 0 at (y0, z0); n_x != 0 (the projection has area).
+        const auto n = CGAL::cross_product(t[1] - t[0], t[2] - t[0]);
+        const double xc = t[0].x() - (n.y() * (y0 - t[0].y()) + n.z() * (z0 - t[0].z())) / n.x();
+        crossings.emplace_back(xc, k);
+        crossing_sign.push_back(pos == 3 ? 1 : -1);
+        // The line's distance to the face is at least its distance to the plane,
+        // |x - xc| |n_x| / |n|: only |x - xc| <= w |n| / |n_x| can be within w.
+        const double reach =
+            w * std::sqrt(n.squared_length()) / std::abs(n.x()) * (1 + 1e-6) + 1e-3 * w;
+        windows.push_back({xc - reach, xc + reach});
+        continue;
+      }
+      if (pos == 0 || neg == 0) {
+        degenerate = true;  // on a projected edge or vertex, or a face parallel to x
+      }
+      const double x_lo = std::min({t[0].x(), t[1].x(), t[2].x()}) - w;
+      const double x_hi = std::max({t[0].x(), t[1].x(), t[2].x()}) + w;
+      windows.push_back({x_lo, x_hi});
+    }
+    if (degenerate) {
+      for (Index i = 0; i < nx; ++i) out[i] = point_inside(Point3(xs[i], y0, z0), tol_sq);
+      return;
+    }
+    std::sort(crossings.begin(), crossings.end());
+    std::size_t passed = 0;  // crossings with x <= the current point's x
+    for (Index i = 0; i < nx; ++i) {
+      const double x = xs[i];
+      if (x < lo_[0] - tol_ || x > hi_[0] + tol_) continue;
+      while (passed < crossings.size() && crossings[passed].first <= x) ++passed;
+      bool in_window = false;
+      for (const auto& win : windows)
+        if (x >= win[0] && x <= win[1]) {
+          in_window = true;
+          break;
+        }
+      if (!in_window) {
+        out[i] = (crossings.size() - passed) % 2 == 1 ? 1 : 0;
+        continue;
+      }
+      const Point3 p(x, y0, z0);
+      bool in = false;
+      for (const auto f : near)
+        if (squared_distance_to(p, triangles_[static_cast<std::size_t>(f)]) <= tol_sq) {
+          in = true;
+          break;
+        }
+      if (!in) {
+        // Parity over the crossing faces, each side decided by exact orientation: the
+        // crossing lies at larger x than p when sign(n.(p - a)) = -sign(n_x).
+        bool odd = false;
+        for (std::size_t c = 0; c < crossings.size() && !in; ++c) {
+          const auto& t = triangles_[static_cast<std::size_t>(near[crossings[c].second])];
+          const auto o = CGAL::orientation(t[0], t[1], t[2], p);
+          if (o == CGAL::COPLANAR)
+            in = true;  // p is the crossing point itself
+          else if (static_cast<int>(o) == -crossing_sign[c])
+            odd = !odd;
+        }
+        in = in || odd;
+      }
+      out[i] = in ? 1 : 0;
+    }
+  }
+
   static Kernel::Point_2 yz(const Point3& p) {
     return Kernel::Point_2(p.y(), p.z());
   }

@@ -42,6 +42,14 @@ std::vector<SweepEntry> sweep_geo_files(const std::string& directory, const Swee
   for (const auto& file : files) {
     SweepEntry entry;
     entry.file = file;
+    const std::string rel = fs::path(file).lexically_relative(directory).generic_string();
+    const auto skip = std::find_if(options.skip.begin(), options.skip.end(),
+                                   [&](const auto& s) { return s.first == rel; });
+    if (skip != options.skip.end()) {
+      entry.reason = skip->second;
+      out.push_back(std::move(entry));
+      continue;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     GmshProbe probe;
     try {
@@ -61,11 +69,21 @@ std::vector<SweepEntry> sweep_geo_files(const std::string& directory, const Swee
       out.push_back(std::move(entry));
       continue;
     }
-    double box = 1.0;
-    for (int a = 0; a < entry.dim; ++a) box *= std::max(probe.hi[a] - probe.lo[a], 1e-300);
-    const double target =
-        static_cast<double>(entry.dim == 2 ? options.target_points_2d : options.target_points_3d);
-    entry.spacing = std::pow(box / target, 1.0 / entry.dim);
+    double box = 1.0, extent = 0.0;
+    for (int a = 0; a < entry.dim; ++a) {
+      box *= std::max(probe.hi[a] - probe.lo[a], 1e-300);
+      extent = std::max(extent, probe.hi[a] - probe.lo[a]);
+    }
+    if (options.points_along_extent > 0) {
+      entry.spacing =
+          std::max(extent / static_cast<double>(options.points_along_extent),
+                   std::pow(box / static_cast<double>(std::max<Index>(options.max_points, 1)),
+                            1.0 / entry.dim));
+    } else {
+      const double target =
+          static_cast<double>(entry.dim == 2 ? options.target_points_2d : options.target_points_3d);
+      entry.spacing = std::pow(box / target, 1.0 / entry.dim);
+    }
     try {
       const auto cad = CadDomain::load(file, entry.dim, entry.spacing);
       entry.points = cad->fill(probe.lo).size();

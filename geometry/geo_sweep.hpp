@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/types.hpp"
@@ -28,15 +29,24 @@ struct SweepEntry {
 struct SweepOptions {
   Index target_points_2d = 4000;  ///< spacing chosen so the bounding box holds about this many
   Index target_points_3d = 8000;
+  /// When > 0, the spacing is instead the bounding box's largest extent divided by this
+  /// (40: 40 lattice sites along the longest side), raised where needed so that the box
+  /// holds at most max_points lattice sites.
+  Index points_along_extent = 0;
+  Index max_points = 100000;
   bool recursive = true;
+  /// Files skipped without being opened, each (path relative to the directory, reason):
+  /// e.g. files whose meshing is too slow for a test.
+  std::vector<std::pair<std::string, std::string>> skip;
 };
 
 /// Every *.geo file under `directory` (sorted by path), probed with gmsh and, when it
 /// defines a domain -- surfaces in the plane z = 0 (2D) or volumes (3D) -- loaded and
 /// filled at a spacing giving about the target number of lattice sites in its bounding
-/// box. A file gmsh reports errors for is skipped with gmsh's message (tutorial files may
-/// include others, call ONELAB or need plugins); so is one with only curves, or with
-/// non-planar surfaces and no volume. Never throws for a file's content.
+/// box (or, with points_along_extent, along its longest side). A file gmsh reports errors for is
+/// skipped with gmsh's message (tutorial files may include others, call ONELAB or need plugins); so
+/// is one with only curves, or with non-planar surfaces and no volume. Never throws for a file's
+/// content.
 std::vector<SweepEntry> sweep_geo_files(const std::string& directory, const SweepOptions& options);
 
 /// "taken"/"skipped"/"failed".

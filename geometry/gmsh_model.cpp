@@ -264,10 +264,20 @@ void check_path(const std::string& path) {
   if (ext == ".geo") refuse_exit(path, 0);
 }
 
+/// "as a STEP file (OpenCASCADE)" etc.: which reader gmsh used, for messages.
+std::string reader_of(const std::string& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".step" || ext == ".stp") return "as a STEP file (OpenCASCADE)";
+  if (ext == ".brep") return "as a BREP file (OpenCASCADE)";
+  if (ext == ".iges" || ext == ".igs") return "as an IGES file (OpenCASCADE)";
+  if (ext == ".msh") return "as a gmsh mesh file";
+  return "as a gmsh .geo script";
+}
+
 /// Opens the file in the session and reports what it defines.
 GmshProbe open_file(GmshSession& session, const std::string& path) {
   gmsh::open(path);
-  check(session, path, "gmsh could not read the file");
+  check(session, path, "gmsh could not read the file " + reader_of(path));
   GmshProbe probe;
   gmsh::vectorpair dim_tags;
   gmsh::model::getEntities(dim_tags, 3);
@@ -276,8 +286,17 @@ GmshProbe open_file(GmshSession& session, const std::string& path) {
   probe.surfaces = dim_tags.size();
   gmsh::model::getEntities(dim_tags, 1);
   probe.curves = dim_tags.size();
-  if (probe.volumes + probe.surfaces + probe.curves == 0)
-    throw InputError(path, "the file defines no curve, surface or volume");
+  if (probe.volumes + probe.surfaces + probe.curves == 0) {
+    const std::string ext = lower_extension(path);
+    const bool occ = ext != ".geo" && ext != ".msh";
+    const std::string format = ext == ".brep"                    ? "BREP"
+                               : ext == ".iges" || ext == ".igs" ? "IGES"
+                                                                 : "STEP";
+    throw InputError(path, occ ? "OpenCASCADE read no shape from the file: it is empty or not a "
+                                 "valid " +
+                                     format + " file"
+                               : std::string("the file defines no curve, surface or volume"));
+  }
   gmsh::model::getBoundingBox(-1, -1, probe.lo[0], probe.lo[1], probe.lo[2], probe.hi[0],
                               probe.hi[1], probe.hi[2]);
   const double extent = std::max(

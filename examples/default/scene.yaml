@@ -1,5 +1,6 @@
 # Default example of `tools/ppm run`: the paper's example 1 (mode-I crack, §4.1) on a
-# coarse lattice and without the fluid, so it finishes in about a minute.
+# coarse lattice and without the fluid, so it finishes in about a minute. It runs twice
+# the paper's loading time so that the crack grows on this geometry (see README).
 # Plate 0.25 m x 0.5 m (x by y), pre-crack from the left edge along y = 0.25 m to
 # x = 0.05 m; the top edge is pulled up at 2.35e-8 m/s (2.35e-5 mm/s), the bottom
 # edge held. Material of §4.1 in SI.
@@ -28,6 +29,6 @@ physics: {fluid: none, inertia: false}
 boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}}
   - {set: top, displacement: {x: 0, y: "2.35e-8*t"}}
-time: {end: 2000, step: 10}
+time: {end: 4000, step: 20}
 solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: cholmod}
 output: {every: 20, fields: [displacement, damage, dissipated_energy]}

@@ -491,6 +491,17 @@ Array<T> File::read(const std::string& path, int rank, Index cols) const {
     fail(path, "expected 2-D " + std::string(want) + " with " + std::to_string(cols) +
                    " columns, found " + format_dims(dims));
   }
+  // A damaged or hostile header can declare an extent far beyond the data behind it
+  // (chunks never written read as the fill value): refuse more than the dataset stores,
+  // allowing for deflate's best ratio (1032:1), before allocating anything.
+  const double bytes = static_cast<double>(out.rows) * static_cast<double>(out.cols) *
+                       static_cast<double>(sizeof(T));
+  const double stored = static_cast<double>(H5Dget_storage_size(dset.get()));
+  if (bytes > static_cast<double>(kCompressAboveBytes) && bytes > 1100.0 * stored) {
+    fail(path, "dataset " + format_dims(dims) + " declares " + std::to_string(bytes / 1048576.0) +
+                   " MiB but the file stores " + std::to_string(stored / 1048576.0) +
+                   " MiB for it (damaged file?)");
+  }
   try {
     out.values.resize(static_cast<std::size_t>(out.rows * out.cols));
   } catch (const std::exception&) {  // bad_alloc / length_error from absurd dimensions

@@ -9,6 +9,7 @@
 
 #include "core/error.hpp"
 #include "linalg/linear_solver.hpp"
+#include "physics/flow.hpp"
 #include "physics/mechanics.hpp"
 #include "solver/newton.hpp"
 
@@ -46,6 +47,30 @@ double critical_energy(const io::MaterialSpec& m, int dim, double delta, double 
   return 3.0 * gc / (2.0 * std::pow(delta, 3));
 }
 
+material::RetentionModel retention_of(const io::Scene& s, const io::MaterialSpec& m) {
+  if (s.physics.fluid == io::FluidPhysics::saturated || !m.fluid)
+    return material::SaturatedRetention{};
+  const auto& r = m.fluid->retention;
+  if (r.model == io::RetentionModel::gardner)
+    return material::Gardner{r.gardner_alpha, r.residual_saturation, r.saturated_saturation};
+  material::VanGenuchten vg;
+  vg.n = r.n;
+  vg.air_entry = r.air_entry;
+  vg.residual_saturation = r.residual_saturation;
+  vg.saturated_saturation = r.saturated_saturation;
+  return vg;
+}
+
+/// sigma'_0 (isotropic, tension positive): the scene's value, or with
+/// zero_total_stress the one that cancels the water force, S(p_0) p_0 (design §6.3).
+double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m) {
+  if (!s.initial.zero_total_stress || s.physics.fluid == io::FluidPhysics::none)
+    return s.initial.effective_stress;
+  const double p0 = s.initial.pore_pressure;
+  const double sat = material::evaluate(retention_of(s, m), p0).saturation;
+  return sat * p0;
+}
+
 struct DofCondition {
   Index dof;
   const Expression* value;
@@ -65,6 +90,7 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   }
   Index size() const override { return mech_.num_dofs(); }
   void residual(std::span<const double> x, std::span<double> r) override {
+    if (water_fn_) water_ = (*water_fn_)(x);
     mech_.internal_force(x, water_, r);
     const Index n = size();
     if (inertia_) {
@@ -74,6 +100,7 @@ class MechanicalSystem final : public solver::NonlinearSystem {
     if (hook_ && *hook_) (*hook_)(hook_step_, r);
   }
   void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
+    if (water_fn_) water_ = (*water_fn_)(x);
     mech_.tangent(x, water_, a);
     if (inertia_) {
       const double c = 2.0 / (beta1_ * dt_ * dt_);
@@ -85,7 +112,13 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   }
   const linalg::CsrMatrix& pattern() const override { return pattern_; }
   std::uint64_t jacobian_version() const override { return version_; }
-  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  bool jacobian_depends_on_x() const override { return depends_on_x_ || water_nonlinear_; }
+  /// The water load as a function of the trial displacement (undrained predictor).
+  void set_water(const std::function<physics::WaterLoad(std::span<const double>)>* fn,
+                 bool nonlinear) {
+    water_fn_ = fn;
+    water_nonlinear_ = nonlinear;
+  }
   std::span<const std::uint8_t> constrained() const override { return constrained_; }
   double dirichlet_diagonal() const override { return diag_; }
 
@@ -132,6 +165,45 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   const std::vector<double>* f_ext_ = nullptr;
   const std::function<void(Index, std::span<double>)>* hook_ = nullptr;
   Index hook_step_ = 0;
+  const std::function<physics::WaterLoad(std::span<const double>)>* water_fn_ = nullptr;
+  bool water_nonlinear_ = false;  // unsaturated: S(p~) p~ is nonlinear in u
+};
+
+/// The flow stage (84)-(90) as a NonlinearSystem in the pressures.
+class FlowSystem final : public solver::NonlinearSystem {
+ public:
+  FlowSystem(physics::Flow& flow, bool depends_on_x) : flow_(flow), depends_on_x_(depends_on_x) {
+    pattern_ = flow.tangent_pattern();
+    constrained_.assign(flow.num_dofs(), 0);
+  }
+  Index size() const override { return flow_.num_dofs(); }
+  void residual(std::span<const double> p, std::span<double> r) override {
+    flow_.residual(p, step_, r);
+  }
+  void jacobian(std::span<const double> p, linalg::CsrMatrix& a) override {
+    flow_.tangent(p, step_, a);
+  }
+  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  std::uint64_t jacobian_version() const override { return version_; }
+  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  std::span<const std::uint8_t> constrained() const override { return constrained_; }
+  double dirichlet_diagonal() const override { return diag_; }
+  void set_step(const physics::FlowStep& step) {
+    if (step.dt != step_.dt) ++version_;
+    step_ = step;
+  }
+  void bump_version() { ++version_; }
+  std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
+  void set_diagonal(double d) { diag_ = d; }
+
+ private:
+  physics::Flow& flow_;
+  bool depends_on_x_;
+  linalg::CsrMatrix pattern_;
+  std::vector<std::uint8_t> constrained_;
+  physics::FlowStep step_{};
+  std::uint64_t version_ = 1;
+  double diag_ = 1.0;
 };
 
 struct Simulation::Impl {
@@ -177,6 +249,22 @@ struct Simulation::Impl {
   std::vector<DofCondition> forces;  // force density * V per dof
   Vec3 gravity{0, 0, 0};
   std::function<void(Index, std::span<double>)> hook;
+
+  // Fluid (design §6.3, §6.4): pressure per point, undrained split.
+  bool fluid = false;
+  std::unique_ptr<physics::Flow> flow;
+  std::unique_ptr<FlowSystem> flow_system;
+  std::unique_ptr<linalg::LinearSolver> flow_linear;
+  std::unique_ptr<solver::Newton> flow_newton;
+  std::vector<double> p, pdot, eps_v, vdot;  // state at t_n
+  std::vector<double> trf_n;                 // tr F(u_n) with the bonds of step n
+  std::vector<double> base, slope, p_tilde, sp, dsp, deps, fbuf, source, source_n, p_new, vdot_new,
+      flow_r;
+  std::vector<DofCondition> pressure_bc, flux_bc;
+  std::function<physics::WaterLoad(std::span<const double>)> water_fn;
+  double rho_w = 1000.0;
+  double mass_error = 0.0;  // last step's water balance error, relative to the water mass
+  int flow_iterations = 0;
   // Step controller (part of the checkpointed state).
   double dt_current = 0.0;
   int level = 0;
@@ -187,10 +275,15 @@ struct Simulation::Impl {
     n_points = m.points.size();
     n_dofs = n_points * dim;
     n_bonds = m.family.num_bonds();
-    if (s.physics.fluid != io::FluidPhysics::none)
-      throw InputError({Diagnostic{s.file, 0, 0, "physics.fluid",
-                                   "fluid physics is not available in this build of ppm-solve "
-                                   "yet; use physics.fluid: none"}});
+    fluid = s.physics.fluid != io::FluidPhysics::none;
+    if (s.physics.rigid_skeleton)
+      throw InputError({Diagnostic{s.file, 0, 0, "physics.rigid_skeleton",
+                                   "flow-only scenes on a rigid skeleton are not wired into "
+                                   "ppm-solve yet (the flow operator supports them)"}});
+    if (fluid && s.physics.fracture_flow)
+      throw InputError({Diagnostic{s.file, 0, 0, "physics.fracture_flow",
+                                   "fracture flow is not implemented yet; set fracture_flow: "
+                                   "false"}});
     inertia = s.physics.inertia;
     gravity = s.physics.gravity;
 
@@ -199,7 +292,8 @@ struct Simulation::Impl {
     for (const auto& ms : s.materials) {
       physics::MechanicsMaterial mm;
       mm.model = ms.model;
-      for (int c = 0; c < dim; ++c) mm.initial_stress[c * dim + c] = s.initial.effective_stress;
+      for (int c = 0; c < dim; ++c)
+        mm.initial_stress[c * dim + c] = initial_effective_stress(s, ms);
       if (std::holds_alternative<material::OrdinaryElastic>(ms.model)) nonlinear = true;
       if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&ms.model))
         if (ce->strain != material::StrainMeasure::small) nonlinear = true;
@@ -327,6 +421,7 @@ struct Simulation::Impl {
     no.line_search = s.solver.line_search;
     newton = std::make_unique<solver::Newton>(no, *linear);
 
+    if (fluid) setup_flow(threads, mo.family);
     if (!inertia) freeze_isolated_points();
     evaluate_external(0.0, f_ext_n);
     e_stored = mech->stored_energy(u);
@@ -337,6 +432,193 @@ struct Simulation::Impl {
     if (fracture)
       layout.stages.push_back("bond breakage (energy, " +
                               std::string(tensile_rule ? "tensile" : "paper") + " rule)");
+  }
+
+  void setup_flow(int threads, const discretization::FamilyOptions& fo) {
+    const auto& s = scene;
+    const auto& m = model;
+    std::vector<physics::FlowMaterial> mats;
+    bool nonlinear = s.physics.fluid == io::FluidPhysics::unsaturated;
+    for (const auto& ms : s.materials) {
+      physics::FlowMaterial fm;
+      const auto& f = *ms.fluid;
+      fm.density = f.density;
+      fm.viscosity = f.viscosity;
+      fm.permeability = f.permeability;
+      fm.bulk_modulus = f.bulk_modulus;
+      fm.porosity = ms.porosity;
+      fm.stabilization = f.stabilization;
+      fm.influence = std::visit([](const auto& mm) { return mm.influence; }, ms.model);
+      fm.retention = retention_of(s, ms);
+      rho_w = f.density;
+      mats.push_back(fm);
+    }
+    physics::FlowOptions opt;
+    opt.horizon = m.horizon;
+    opt.family = fo;
+    opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
+    opt.threads = threads;
+    flow = std::make_unique<physics::Flow>(m.points, m.family, mats, m.points.region, opt);
+    flow->update_bonds(broken);
+    flow_system = std::make_unique<FlowSystem>(*flow, nonlinear);
+    linalg::LinearSolverOptions lo;
+    lo.kind = linalg::LinearSolverKind::umfpack;
+    lo.threads = threads;
+    flow_linear = linalg::make_linear_solver(lo);
+    solver::NewtonOptions no;
+    no.rtol = s.solver.rtol;
+    no.max_iterations = s.solver.max_iterations;
+    no.line_search = s.solver.line_search;
+    flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
+
+    const Index n = n_points;
+    p.assign(n, s.initial.pore_pressure);
+    for (auto* v : {&pdot, &eps_v, &vdot, &trf_n, &base, &slope, &p_tilde, &sp, &dsp, &deps,
+                    &source, &source_n, &p_new, &vdot_new, &flow_r})
+      v->assign(n, 0.0);
+    fbuf.assign(n * dim * dim, 0.0);
+    auto& cons = flow_system->constrained_mut();
+    for (const auto& bc : s.boundary_conditions) {
+      const auto& members = m.sets.at(bc.set);
+      for (Index q : members) {
+        const double* xq = m.points.coords(q);
+        const double z = dim == 3 ? xq[2] : 0.0;
+        if (bc.pressure) {
+          pressure_bc.push_back({q, &*bc.pressure, xq[0], xq[1], z});
+          cons[q] = 1;
+        }
+        if (bc.water_flux) flux_bc.push_back({q, &*bc.water_flux, xq[0], xq[1], z});
+      }
+    }
+    for (const auto& pc : pressure_bc) p[pc.dof] = (*pc.value)(0.0, pc.x, pc.y, pc.z);
+    {
+      // Eliminated rows get the mean diagonal of the flow tangent.
+      linalg::CsrMatrix k = flow->tangent_pattern();
+      physics::FlowStep fs;
+      fs.dt = s.time.step;
+      fs.pressure_n = p;
+      fs.volumetric_strain_n = eps_v;
+      fs.volumetric_rate = vdot;
+      fs.source = source;
+      flow->tangent(p, fs, k);
+      double sd = 0.0;
+      for (Index i = 0; i < k.rows; ++i) sd += std::abs(k.val[k.find(i, i)]);
+      flow_system->set_diagonal(k.rows > 0 && sd > 0 ? sd / static_cast<double>(k.rows) : 1.0);
+    }
+    evaluate_sources(0.0, source_n);
+    // Water load of the mechanical stage: p~ = base + slope * (tr F(u) - tr F(u_n)).
+    water_fn = [this](std::span<const double> x) {
+      mech->deformation_gradient(x, fbuf);
+      for (Index i = 0; i < n_points; ++i) {
+        double tr = 0.0;
+        for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
+        deps[i] = tr - trf_n[i];
+        p_tilde[i] = base[i] + slope[i] * deps[i];
+      }
+      flow->saturation_pressure(p_tilde, slope, sp, dsp);
+      for (const auto& pc : pressure_bc) dsp[pc.dof] = 0.0;
+      physics::WaterLoad w;
+      w.saturation_pressure = sp;
+      w.d_saturation_pressure_d_volumetric_strain = dsp;
+      return w;
+    };
+    system->set_water(&water_fn, nonlinear);
+    layout.pressure_unknowns = n;
+    layout.stages.push_back(
+        std::string(s.physics.fluid == io::FluidPhysics::saturated ? "saturated" : "unsaturated") +
+        " flow (undrained split, beta3 = " + std::to_string(s.time.beta3) + ")");
+  }
+
+  void evaluate_sources(double time, std::vector<double>& out) const {
+    std::fill(out.begin(), out.end(), 0.0);
+    for (const auto& fc : flux_bc) out[fc.dof] += (*fc.value)(time, fc.x, fc.y, fc.z) / rho_w;
+  }
+
+  void trace_f(std::span<const double> u_at, std::vector<double>& out) {
+    mech->deformation_gradient(u_at, fbuf);
+    for (Index i = 0; i < n_points; ++i) {
+      double tr = 0.0;
+      for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
+      out[i] = tr;
+    }
+  }
+
+  /// Start of a step with fluid: the undrained predictor's coefficients (71)-(73) and
+  /// tr F(u_n) with the bonds of step n.
+  void begin_flow_step(double dt, double t1) {
+    physics::UndrainedStep us;
+    us.dt = dt;
+    us.beta3 = scene.time.beta3;
+    us.pressure_n = p;
+    us.pressure_rate_n = pdot;
+    us.volumetric_strain_n = eps_v;
+    us.volumetric_rate_n = vdot;
+    us.source_n = source_n;
+    flow->undrained_coefficients(us, base, slope);
+    system->bump_version();  // the coupling slope moves with the porosity: refactor once
+    for (const auto& pc : pressure_bc) {
+      base[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+      slope[pc.dof] = 0.0;
+    }
+    trace_f(u, trf_n);
+  }
+
+  /// The flow stage (84)-(90) on the updated configuration x. False when Newton fails.
+  bool flow_stage(double dt, double t1, std::string* why) {
+    const double b3 = scene.time.beta3;
+    for (Index i = 0; i < n_points; ++i)
+      vdot_new[i] = physics::beta3_rate(deps[i], dt, b3, vdot[i]);
+    evaluate_sources(t1, source);
+    physics::FlowStep fs;
+    fs.dt = dt;
+    fs.pressure_n = p;
+    fs.volumetric_strain_n = eps_v;
+    fs.volumetric_rate = vdot_new;
+    fs.source = source;
+    flow_system->set_step(fs);
+    p_new = p_tilde;
+    for (const auto& pc : pressure_bc) p_new[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+    auto no = flow_newton->options();
+    double scale = 0.0;
+    for (Index i = 0; i < n_points; ++i) scale += model.points.volume[i];
+    no.atol = 1e-14 * scale;  // m^3 of water per step: far below any physical imbalance
+    flow_newton->set_options(no);
+    const auto nr = flow_newton->solve(*flow_system, p_new);
+    flow_iterations = nr.iterations;
+    if (!nr.converged) {
+      if (why) {
+        std::ostringstream os;
+        os << "flow Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
+        if (nr.worst_dof >= 0) os << "; worst residual at point " << nr.worst_dof;
+        *why = os.str();
+      }
+      return false;
+    }
+    // Water balance (design §6.3): mass change = sources + what the Dirichlet points
+    // supplied; the difference is bounded by the Newton tolerance.
+    flow->residual(p_new, fs, flow_r);
+    std::vector<double> eps1(eps_v);
+    for (Index i = 0; i < n_points; ++i) eps1[i] += deps[i];
+    const double m1 = flow->water_mass(p_new, eps1), m0 = flow->water_mass(p, eps_v);
+    double supplied = 0.0;
+    const auto& cons = flow_system->constrained();
+    for (Index i = 0; i < n_points; ++i) {
+      supplied += dt * rho_w * model.points.volume[i] * source[i];
+      if (cons[i]) supplied += rho_w * flow_r[i];
+    }
+    mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
+    return true;
+  }
+
+  void commit_flow(double dt) {
+    const double b3 = scene.time.beta3;
+    for (Index i = 0; i < n_points; ++i) {
+      pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
+      eps_v[i] += deps[i];
+    }
+    p.swap(p_new);
+    vdot.swap(vdot_new);
+    source_n = source;
   }
 
   void evaluate_external(double time, std::vector<double>& f) const {
@@ -376,9 +658,19 @@ struct Simulation::Impl {
     no.atol = absolute_floor();
     newton->set_options(no);
 
+    if (fluid) begin_flow_step(dt, t1);
     std::vector<std::uint8_t> broken_start;
     const bool staggered = scene.time.staggered && fracture;
-    if (staggered) broken_start = broken;
+    if (fracture) broken_start = broken;
+    auto revert_bonds = [&] {
+      if (fracture && broken != broken_start) {
+        broken = broken_start;
+        std::fill(newly.begin(), newly.end(), 0);
+        mech->update_bonds(broken);
+        system->bump_version();
+        if (fluid) flow->update_bonds(broken);
+      }
+    };
     Index new_total = 0;
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(*system, x);
@@ -400,25 +692,28 @@ struct Simulation::Impl {
           for (double rr : nr.residuals) os << " " << rr;
           *why = os.str();
         }
-        if (staggered && broken != broken_start) {
-          broken = broken_start;
-          std::fill(newly.begin(), newly.end(), 0);
-          mech->update_bonds(broken);
-          system->bump_version();
-        }
+        revert_bonds();
         return false;
       }
       if (!fracture) break;
       const Index n_new = break_bonds();
       new_total += n_new;
-      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) {
-        commit_bonds();
-        break;
-      }
+      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
       rep.staggered_solves++;
       mech->update_bonds(broken);
       system->bump_version();
     }
+    if (fluid) {
+      // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
+      water_fn(x);  // Delta eps_v and p~ at the converged displacement
+      if (new_total > 0) flow->update_bonds(broken);
+      if (!flow_stage(dt, t1, why)) {
+        revert_bonds();
+        return false;
+      }
+      rep.newton_iterations_flow = flow_iterations;
+    }
+    if (fracture) commit_bonds();
     // Accept the step: reactions and energies from the converged residual.
     system->residual(x, r);
     double dw = 0.0;
@@ -448,6 +743,7 @@ struct Simulation::Impl {
     }
     u.swap(x);
     residual_n = r;
+    if (fluid) commit_flow(dt);
     f_ext_n = f_ext;
     t = t1;
     if (fracture && new_total > 0) {
@@ -564,6 +860,13 @@ struct Simulation::Impl {
     c.reals["f_ext_n"] = f_ext_n;
     c.reals["residual_n"] = residual_n;
     c.flags["broken"] = broken;
+    if (fluid) {
+      c.reals["p"] = p;
+      c.reals["pdot"] = pdot;
+      c.reals["eps_v"] = eps_v;
+      c.reals["vdot"] = vdot;
+      c.reals["source_n"] = source_n;
+    }
     if (fracture) {
       c.reals["bond_energy"] = bond_energy;
       c.reals["pair_force"] = pair_force;
@@ -605,6 +908,15 @@ struct Simulation::Impl {
     if (it == c.flags.end() || it->second.size() != broken.size())
       throw InputError(file, "/checkpoint/broken: missing or of the wrong length");
     broken = it->second;
+    if (fluid) {
+      real("p", p);
+      real("pdot", pdot);
+      real("eps_v", eps_v);
+      real("vdot", vdot);
+      real("source_n", source_n);
+      flow->update_bonds(broken);
+      flow_newton->invalidate();
+    }
     if (fracture) {
       real("bond_energy", bond_energy);
       real("pair_force", pair_force);
@@ -674,6 +986,18 @@ std::span<const double> Simulation::bond_energy() const {
 std::vector<double> Simulation::damage() const {
   return impl_->damage();
 }
+std::span<const double> Simulation::pressure() const {
+  return impl_->p;
+}
+std::vector<double> Simulation::saturation() const {
+  if (!impl_->fluid) return {};
+  std::vector<double> out(impl_->n_points);
+  impl_->flow->saturation(impl_->p, out);
+  return out;
+}
+double Simulation::water_balance_error() const {
+  return impl_->mass_error;
+}
 std::span<const double> Simulation::dissipated_energy() const {
   return impl_->dissipated;
 }
@@ -721,6 +1045,10 @@ RunSummary Simulation::run(const RunOptions& options) {
       "factorizations", "cutbacks",     "broken_bonds",   "dissipated_energy_total",
       "external_work",  "stored_energy"};
   if (s.inertia) history.scalar_names.push_back("kinetic_energy");
+  if (s.fluid) {
+    history.scalar_names.push_back("newton_iterations_flow");
+    history.scalar_names.push_back("water_mass_balance_error");
+  }
   for (const auto& n : history.scalar_names) history.scalars[n] = {};
   std::vector<std::string> reaction_sets;
   for (const auto& bc : scene.boundary_conditions)
@@ -749,6 +1077,9 @@ RunSummary Simulation::run(const RunOptions& options) {
     if (wants(io::FieldName::displacement)) sd.fields["displacement"] = {s.u, s.dim};
     if (wants(io::FieldName::velocity)) sd.fields["velocity"] = {s.v, s.dim};
     if (wants(io::FieldName::damage)) sd.fields["damage"] = {s.damage(), 1};
+    if (s.fluid && wants(io::FieldName::pressure)) sd.fields["pressure"] = {s.p, 1};
+    if (s.fluid && wants(io::FieldName::saturation))
+      sd.fields["saturation"] = {this->saturation(), 1};
     if (wants(io::FieldName::dissipated_energy) && s.fracture)
       sd.fields["dissipated_energy"] = {s.dissipated, 1};
     if (wants(io::FieldName::broken) || s.fracture) sd.broken = s.broken;
@@ -757,10 +1088,11 @@ RunSummary Simulation::run(const RunOptions& options) {
 
   std::string stages;
   for (const auto& st : s.layout.stages) stages += (stages.empty() ? "" : ", ") + st;
-  obs.on_start(
-      "stages: " + stages + "; unknowns: " + std::to_string(s.layout.displacement_unknowns) +
-      " displacement, 0 pressure, 0 fracture pressure; points: " + std::to_string(s.n_points) +
-      ", bonds: " + std::to_string(s.n_bonds));
+  obs.on_start("stages: " + stages +
+               "; unknowns: " + std::to_string(s.layout.displacement_unknowns) + " displacement, " +
+               std::to_string(s.layout.pressure_unknowns) +
+               " pressure, 0 fracture pressure; points: " + std::to_string(s.n_points) +
+               ", bonds: " + std::to_string(s.n_bonds));
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
@@ -855,6 +1187,10 @@ RunSummary Simulation::run(const RunOptions& options) {
     push("external_work", s.w_ext);
     push("stored_energy", s.e_stored);
     if (s.inertia) push("kinetic_energy", s.e_kin);
+    if (s.fluid) {
+      push("newton_iterations_flow", rep.newton_iterations_flow);
+      push("water_mass_balance_error", s.mass_error);
+    }
     for (const auto& rs : reaction_sets) {
       const auto rv = s.reaction(rs);
       auto& col = history.reactions[rs];

@@ -24,7 +24,8 @@ struct StepReport {
   Index step = 0;  ///< nominal step index (time = step * dt when no cut-back)
   double time = 0.0;
   double dt = 0.0;
-  int newton_iterations = 0;
+  int newton_iterations = 0;       ///< mechanical stage
+  int newton_iterations_flow = 0;  ///< flow stage
   int factorizations = 0;
   int cutbacks = 0;  ///< cut-backs before this step succeeded
   int staggered_solves = 0;
@@ -109,6 +110,9 @@ class Simulation {
   std::span<const double> bond_energy() const;
   std::vector<double> damage() const;                 ///< (38), pre-cut bonds counted
   std::span<const double> dissipated_energy() const;  ///< J/m^3 per point
+  std::span<const double> pressure() const;  ///< p_w per point [Pa] (empty if dry)
+  std::vector<double> saturation() const;    ///< S_r per point (empty if dry)
+  double water_balance_error() const;        ///< last step, relative to the water mass
   /// Sum of the residual (the force the constraints apply) over a set's points.
   std::vector<double> reaction(const std::string& set) const;
   double external_work() const;

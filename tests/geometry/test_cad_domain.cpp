@@ -401,6 +401,25 @@ TEST(CadDomain, OtherInputErrorsNameTheFile) {
   EXPECT_NE(msg.find("'bottom' (curve)"), std::string::npos) << msg;
 }
 
+// Garbage CAD files (OpenCASCADE's STEP and BREP readers) and a mesh file cut off in
+// its $Elements section: InputErrors naming the file and saying what is wrong.
+TEST(CadDomain, GarbageCadAndTruncatedMeshNameTheFile) {
+  const std::pair<const char*, std::vector<const char*>> cases[] = {
+      {"garbage.step", {"could not read the file as a STEP file (OpenCASCADE)"}},
+      {"garbage.brep", {"not a valid BREP file"}},
+      {"truncated.msh", {"could not read the file as a gmsh mesh file", "Could not read elements"}},
+  };
+  for (const auto& [name, phrases] : cases) {
+    std::string file;
+    const std::string msg = input_error([&] { CadDomain::load(data(name), 0, 0.05); }, &file);
+    EXPECT_EQ(file, data(name)) << msg;
+    EXPECT_EQ(msg.rfind(data(name) + ": ", 0), 0u) << msg;
+    for (const char* phrase : phrases) EXPECT_NE(msg.find(phrase), std::string::npos) << msg;
+  }
+  // gmsh still reads good files afterwards.
+  EXPECT_EQ(CadDomain::load(data("rectangle.geo"), 2, 0.05)->fill({0, 0, 0}).size(), 200);
+}
+
 // ------------------------------------------------------------------ sweep
 
 TEST(GeoSweep, ClassifiesTheTestDataFiles) {

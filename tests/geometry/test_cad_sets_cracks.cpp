@@ -3,12 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
+#include <iostream>
 #include <numbers>
+#include <numeric>
+#include <random>
+#include <set>
 #include <string>
 
 #include "core/error.hpp"
 #include "discretization/crack.hpp"
+#include "discretization/domain.hpp"
 #include "discretization/family.hpp"
 #include "discretization/selector.hpp"
 #include "geometry/cad_backend.hpp"
@@ -69,6 +76,76 @@ TEST(PhysicalSets, BoxFacesEqualPlaneSelectors) {
     EXPECT_EQ(cad->physical_points(p, "block").size(), static_cast<std::size_t>(p.size()));
   }
   EXPECT_EQ(cad->physical_points(cad->fill({0, 0, 0}), "bottom").size(), 20u * 10u);
+}
+
+// A physical volume's points by rows (Solid::classify_runs, after grouping the points
+// into rows of equal (y, z)) equal the lattice fill's decision: on a box lattice around
+// the ball in fill order, on the same points shuffled, and point by point on a sparse
+// subset (one point per row). Reports the time per point of both paths.
+TEST(PhysicalSets, VolumeGroupByRowsEqualsTheFill) {
+  const double d = 0.02;
+  const Vec3 origin{0.003, -0.001, 0.002};
+  const auto cad = CadDomain::load(data("sphere.geo"), 3, d);
+  const Points ball = cad->fill(origin);
+  std::set<std::array<std::int64_t, 3>> in_ball;
+  for (Index i = 0; i < ball.size(); ++i)
+    in_ball.insert({ball.lattice[3 * i], ball.lattice[3 * i + 1], ball.lattice[3 * i + 2]});
+
+  ppm::discretization::Domain box;
+  box.shapes.push_back(ppm::discretization::BoxShape{{-0.5, -0.8, -0.3}, {0.7, 0.4, 0.9}});
+  const Points p = ppm::discretization::fill_lattice(box, 3, d, origin);
+  std::vector<Index> expected;
+  for (Index i = 0; i < p.size(); ++i)
+    if (in_ball.count({p.lattice[3 * i], p.lattice[3 * i + 1], p.lattice[3 * i + 2]}))
+      expected.push_back(i);
+  ASSERT_EQ(expected.size(), static_cast<std::size_t>(ball.size()));
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(cad->physical_points(p, "ball"), expected);
+  const double rows_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  // Shuffled copy: q[k] = p[perm[k]].
+  std::vector<Index> perm(static_cast<std::size_t>(p.size()));
+  std::iota(perm.begin(), perm.end(), Index{0});
+  std::shuffle(perm.begin(), perm.end(), std::mt19937(7));
+  const auto subset = [&](const std::vector<Index>& pick) {
+    Points q;
+    q.dim = 3;
+    q.spacing = p.spacing;
+    q.origin = p.origin;
+    for (Index i : pick) {
+      q.x.insert(q.x.end(), p.x.begin() + 3 * i, p.x.begin() + 3 * i + 3);
+      q.lattice.insert(q.lattice.end(), p.lattice.begin() + 3 * i, p.lattice.begin() + 3 * i + 3);
+      q.volume.push_back(p.volume[static_cast<std::size_t>(i)]);
+      q.region.push_back(0);
+    }
+    return q;
+  };
+  const auto mapped = [&](const std::vector<Index>& pick, const std::vector<Index>& hits) {
+    std::vector<Index> out;
+    for (Index k : hits) out.push_back(pick[static_cast<std::size_t>(k)]);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  EXPECT_EQ(mapped(perm, cad->physical_points(subset(perm), "ball")), expected);
+
+  // One point per row (the one at x index 17 of each row): decided point by point.
+  std::vector<Index> sparse, sparse_expected;
+  const std::int64_t kx = p.lattice[0] + 17;
+  for (Index i = 0; i < p.size(); ++i)
+    if (p.lattice[3 * i] == kx) sparse.push_back(i);
+  for (Index i : expected)
+    if (p.lattice[3 * i] == kx) sparse_expected.push_back(i);
+  ASSERT_GT(sparse_expected.size(), 100u);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto sparse_hits = cad->physical_points(subset(sparse), "ball");
+  const double points_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  EXPECT_EQ(mapped(sparse, sparse_hits), sparse_expected);
+  std::cout << "physical volume set: " << 1e6 * rows_s / static_cast<double>(p.size())
+            << " us/point by rows (" << p.size() << " points), "
+            << 1e6 * points_s / static_cast<double>(sparse.size()) << " us/point one by one ("
+            << sparse.size() << " points)\n";
 }
 
 TEST(PhysicalSets, CircleGroupsEqualTheBruteForceBandAroundTheCircles) {
@@ -166,7 +243,9 @@ TEST(PhysicalCracks, SurfaceCutsTheSameBondsAsThePolygon) {
   ASSERT_EQ(p.size(), 10 * 10 * 5);
   const auto crack = cad->crack("notch");
   EXPECT_EQ(crack.dim, 3);
-  EXPECT_GE(crack.triangles.size(), 2u);
+  // The meshed rectangle is planar and convex: its hull's fan, 4 corners, 2 triangles.
+  EXPECT_EQ(crack.vertices.size(), 4u);
+  EXPECT_EQ(crack.triangles.size(), 2u);
   double area = 0.0;
   for (const auto& t : crack.triangles) {
     const Vec3& a = crack.vertices[static_cast<std::size_t>(t[0])];
