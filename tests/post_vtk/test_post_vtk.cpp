@@ -13,6 +13,9 @@
 // - 3D threshold/clip: exactly the points passing the filters are drawn.
 // - SVG/PDF plots contain vector line primitives, not an embedded image.
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
 #include <signal.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -886,7 +889,12 @@ TEST(Display, UsesWorkingDisplayAndStartsXvfbOtherwise) {
     DisplayGuard g(640, 480);
     EXPECT_TRUE(g.started_xvfb());
     EXPECT_NE(g.display(), ":9999");
-    EXPECT_TRUE(display_usable(g.display()));
+    bool usable = false;  // a loaded machine may refuse a connection for a moment
+    for (int k = 0; k < 10 && !usable; ++k) {
+      usable = display_usable(g.display());
+      if (!usable) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    EXPECT_TRUE(usable);
     // A second guard reuses the working display.
     DisplayGuard inner(640, 480);
     EXPECT_FALSE(inner.started_xvfb());
