@@ -97,6 +97,11 @@ struct UndrainedStep {
   std::span<const double> volumetric_strain_n{};  ///< eps_v,n (porosity phi_n by (12))
   std::span<const double> volumetric_rate_n{};    ///< vdot_n [1/s]
   std::span<const double> source_n{};             ///< s_i at t_n [1/s]
+  /// true (default, used by ppm-solve): the paper's (71), with the flow and source terms
+  /// of step n explicitly in the predictor. false: fluid mass fixed during the mechanical
+  /// stage — with stiff water the skeleton then barely consolidates (Terzaghi 67 % off at
+  /// dt = 0.0025 t_c), kept for studies of the split only.
+  bool explicit_flow = true;
 };
 
 /// The beta3 rate rule (69), (82), design §6.4: xdot_n+1 = [dx/dt - (1 - beta3) xdot_n]/beta3.

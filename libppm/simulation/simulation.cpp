@@ -554,6 +554,10 @@ struct Simulation::Impl {
     us.volumetric_strain_n = eps_v;
     us.volumetric_rate_n = vdot;
     us.source_n = source_n;
+    // The paper's (71): the step-n flux enters the predictor. With stiff water
+    // (M >> K_v) the mechanical stage is nearly isochoric, so this term is what lets the
+    // skeleton consolidate; without it (explicit_flow = false) Terzaghi is 67 % off.
+    us.explicit_flow = true;
     flow->undrained_coefficients(us, base, slope);
     system->bump_version();  // the coupling slope moves with the porosity: refactor once
     for (const auto& pc : pressure_bc) {
