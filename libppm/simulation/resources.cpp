@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -49,7 +50,7 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
   e.points = points;
   const double family = static_cast<double>(discretization::family_stencil(dim, m).size());
   const double n = static_cast<double>(points);
-  e.bonds = static_cast<Index>(n * family);
+  e.bonds = static_cast<Index>(std::min(n * family, 9.0e18));
   // Per bond: neighbor, reverse (8 + 8), precut and broken flags (2), bond energy (8),
   // two pair-force vectors (2 * 8 * dim), damage weight (8).
   const bool fracture = [&] {
@@ -65,7 +66,7 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
     // pattern, the Newton Jacobian, the direct solver's copy of one triangle ~ 1/2).
     const double stencil2 = static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
     const double nnz = n * stencil2 * dim * dim;
-    e.tangent_nonzeros = static_cast<Index>(nnz);
+    e.tangent_nonzeros = static_cast<Index>(std::min(nnz, 9.0e18));
     e.tangent_bytes = nnz * 16.0 * 2.5;
     // Direct factor: nested-dissection fill of a lattice graph, nnz(L) ~ c * n_dof *
     // stencil * log2(n_dof) in 2D and ~ n_dof^(4/3) * stencil in 3D (measured ratios on

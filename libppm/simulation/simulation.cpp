@@ -1100,7 +1100,12 @@ RunSummary Simulation::run(const RunOptions& options) {
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
-  const Index n_steps = static_cast<Index>(std::llround(std::ceil(t_end / dt_nominal - 1e-9)));
+  const double steps_real = std::ceil(t_end / dt_nominal - 1e-9);
+  if (!(steps_real <= 1e10))
+    throw InputError({Diagnostic{scene.file, 0, 0, "time.step",
+                                 "time.end / time.step asks for " + std::to_string(steps_real) +
+                                     " steps (more than 1e10): check the units"}});
+  const Index n_steps = static_cast<Index>(std::llround(steps_real));
   s.dt_current = dt_nominal;
   if (options.restart) {
     if (options.output_path.empty()) throw Error("restart needs the results file");
