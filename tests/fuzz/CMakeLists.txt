@@ -13,6 +13,10 @@ endif()
 option(PPM_BUILD_FUZZERS "Build the libFuzzer targets in this tree (needs Clang)"
        ${_ppm_fuzz_default})
 set(PPM_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzzer runs in its ctest test")
+# The HDF5 readers' fuzzers only replay their corpus in ctest: fresh inputs keep finding
+# defects inside Debian's libhdf5 1.10.8 (README.md), which would make CI flaky. They fuzz
+# for real in tests/bench/fuzz_long.sh.
+set(PPM_FUZZ_HDF5_SECONDS 0 CACHE STRING "Seconds the HDF5 fuzzers run in ctest (0: replay)")
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/fuzzers.cmake)
 if(PPM_BUILD_FUZZERS)
@@ -35,9 +39,13 @@ endif()
 
 foreach(f ${PPM_FUZZERS})
   string(REPLACE "fuzz_" "" _name ${f})
+  set(_seconds ${PPM_FUZZ_SECONDS})
+  if(f MATCHES "^fuzz_model")
+    set(_seconds ${PPM_FUZZ_HDF5_SECONDS})
+  endif()
   add_test(NAME fuzz.${_name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzers.sh ${_ppm_fuzz_bin}
-                   ${PROJECT_SOURCE_DIR} ${PPM_FUZZ_SECONDS} ${f})
+                   ${PROJECT_SOURCE_DIR} ${_seconds} ${f})
   set_tests_properties(fuzz.${_name} PROPERTIES LABELS "fuzz;regression" TIMEOUT 300 SKIP_RETURN_CODE 77)
   if(_ppm_fuzz_fixture)
     set_tests_properties(fuzz.${_name} PROPERTIES FIXTURES_REQUIRED ${_ppm_fuzz_fixture})
