@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -924,7 +925,9 @@ const Schema<PhysicsSpec>& physics_schema() {
           "rigid_skeleton", [](auto& p) -> auto& { return p.rigid_skeleton; }),
       enumeration<PhysicsSpec, SplitScheme>(
           "split", [](auto& p) -> auto& { return p.split; },
-          {{"undrained", SplitScheme::undrained}, {"drained", SplitScheme::drained}}),
+          {{"undrained", SplitScheme::undrained},
+           {"drained", SplitScheme::drained},
+           {"fixed_stress", SplitScheme::fixed_stress}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);
@@ -1070,6 +1073,13 @@ const Schema<SolverSpec>& solver_schema() {
                                                    {"gmres", LinearSolverChoice::gmres}}),
       number<SolverSpec>("linear_rtol", [](auto& t) -> auto& { return t.linear_rtol; },
                          {.check = in_range(0, 1, false, false)}),
+      section<SolverSpec>(
+          "coupling",
+          {integer<SolverSpec>("max_iterations",
+                               [](auto& t) -> auto& { return t.coupling_max_iterations; },
+                               {.check = at_least(1)}),
+           number<SolverSpec>("rtol", [](auto& t) -> auto& { return t.coupling_rtol; },
+                              {.check = in_range(0, 1, false, false)})}),
       integer<SolverSpec>("threads", [](auto& t) -> auto& { return t.threads; },
                           {.check = nonnegative()}),
   };
@@ -1515,10 +1525,15 @@ Scene parse_scene_text(const std::string& text, const std::string& file_name) {
 }
 
 Scene load_scene(const std::string& path) {
+  // A directory opens as an empty stream on Linux and would read as an empty scene.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path, "is a directory, not a scene file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open the scene file");
   std::ostringstream buf;
   buf << in.rdbuf();
+  if (in.bad()) throw InputError(path, "cannot read the scene file");
   return parse_scene_text(buf.str(), path);
 }
 

@@ -119,7 +119,18 @@ struct MaterialSpec {
 
 // ---------------------------------------------------------------- physics
 enum class FluidPhysics { none, saturated, unsaturated };
-enum class SplitScheme { undrained, drained };
+/// Fractional-step split (design §6.3, §6.4, docs/numerics.md):
+/// undrained — Algorithm 1: undrained mechanical stage with the predictor (71)-(73) (the
+///   step-n flux in it), then the flow stage at the mechanical stage's volume; stable
+///   for every coupling strength, but with stiff water (M >> K_p) early consolidation
+///   lags (Terzaghi 12 % off at T_v = 0.05, dt = 0.0025 t_c);
+/// fixed_stress — mechanics at the latest pressure, then a flow stage in which the
+///   skeleton relaxes at fixed total stress (volume change + S^2 (p - p_ref)/K_p),
+///   iterated to solver.coupling.rtol: the fully implicit (monolithic backward-Euler)
+///   answer, for consolidation with stiff water;
+/// drained — mechanics at the frozen pressure p_n, then the flow stage at that volume
+///   (stable only for tau = b^2 M / K_dr < 1; for comparison only).
+enum class SplitScheme { undrained, drained, fixed_stress };
 
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
@@ -171,6 +182,8 @@ struct SolverSpec {
   bool line_search = true;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   double linear_rtol = 1e-10;
+  int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
+  double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
   int threads = 0;           ///< 0 -> all cores
 };
 

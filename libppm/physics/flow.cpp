@@ -403,6 +403,11 @@ void Flow::Impl::check_step(const FlowStep& step) const {
   need(step.volumetric_strain_n, false, "volumetric_strain_n");
   need(step.volumetric_rate, false, "volumetric_rate");
   need(step.source, false, "source");
+  need(step.drained_compliance, false, "drained_compliance");
+  need(step.pressure_reference, !step.drained_compliance.empty(), "pressure_reference");
+  if (!(step.beta3 > 0.0 && step.beta3 <= 1.0)) {
+    throw InputError("", "flow: beta3 must lie in (0, 1]");
+  }
 }
 
 void Flow::Impl::build_pattern() const {
@@ -481,7 +486,13 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
           m.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
       const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
       const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
-      at(i) += vi * (an + dt * vd) * mp;
+      double dv = dt * vd;
+      if (!step.drained_compliance.empty()) {
+        const double cb = step.drained_compliance[i] / step.beta3;
+        dv += cb * (p[i] - step.pressure_reference[i]);
+        at(i) += vi * sat[i] * (1.0 + p[i] / m.kw) * cb;
+      }
+      at(i) += vi * (an + dv) * mp;
     }
     const double fac = dt * vi;
     // Own states Qh_b, b = (i -> j).
@@ -617,7 +628,10 @@ void Flow::residual(std::span<const double> p, const FlowStep& step, std::span<d
     // 1 + p/K_w, so a saturated residual keeps its digits.
     const double mass = m.sat[i] * (1.0 + p[i] / c.kw);
     const double dmass = (m.sat[i] - sn) + (m.sat[i] * p[i] - sn * pn) / c.kw;
-    r[i] = vol[i] * (an * dmass + mass * dt * vd + dt * (m.div[i] - src));
+    double dv = dt * vd;
+    if (!step.drained_compliance.empty())
+      dv += step.drained_compliance[i] * (p[i] - step.pressure_reference[i]) / step.beta3;
+    r[i] = vol[i] * (an * dmass + mass * dv + dt * (m.div[i] - src));
   }
 }
 

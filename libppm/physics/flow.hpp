@@ -85,6 +85,13 @@ struct FlowStep {
       volumetric_strain_n{};                  ///< eps_v,n (storage weight A_n = phi_0 + eps_v,n)
   std::span<const double> volumetric_rate{};  ///< vdot_n+1 [1/s] (beta3_rate of d eps_v)
   std::span<const double> source{};           ///< s_i [1/s] = water flux [kg/(m^3 s)] / rho_w
+  /// Fixed-stress correction of the flow stage (design §6.4, docs/numerics.md): the
+  /// skeleton is assumed to relax at fixed total stress, so the volume increment of the
+  /// stage is dt vdot_i + c_i (p_i - p~_i) / beta3, c_i = S_n^2 / K_p,i [1/Pa] (K_p the
+  /// constrained modulus), p~ the mechanical stage's pressure. Empty: no correction.
+  std::span<const double> drained_compliance{};
+  std::span<const double> pressure_reference{};  ///< p~_i [Pa] (with drained_compliance)
+  double beta3 = 1.0;                            ///< converts the correction to a rate
 };
 
 /// Data of the undrained predictor of step n -> n+1 ((69)-(73), design §6.4). Empty spans

@@ -240,6 +240,8 @@ struct Mechanics::Impl {
   mutable std::vector<double> dsp;           ///< [n] d(S p)/d eps_v (undrained coupling)
   mutable std::vector<double> wpoint;        ///< [n] energy density
   mutable bool has_dsp = false;              ///< the last water load carried a slope
+  mutable const std::uint8_t* fbond = nullptr;  ///< WaterLoad::fracture_bond (null: none)
+  mutable const double* fsp = nullptr;          ///< WaterLoad::fracture_saturation_pressure
   bool any_ordinary = false;
 
   // Tangent pattern (built lazily, once).
@@ -515,6 +517,17 @@ void Mechanics::Impl::set_water(const WaterLoad& water) const {
     }
     std::copy(slope.begin(), slope.end(), dsp.begin());
   }
+  fbond = nullptr;
+  fsp = nullptr;
+  if (!water.fracture_bond.empty()) {
+    if (static_cast<Index>(water.fracture_bond.size()) != nb ||
+        static_cast<Index>(water.fracture_saturation_pressure.size()) != n) {
+      throw InputError("", "mechanics: fracture water load needs one flag per bond and one "
+                           "value per point");
+    }
+    fbond = water.fracture_bond.data();
+    fsp = water.fracture_saturation_pressure.data();
+  }
   if (water.saturation_pressure.empty()) {
     std::fill(sp.begin(), sp.end(), 0.0);
     return;
@@ -640,7 +653,7 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
                                  double* tw) const {
   const double* x = xi.data() + b * D;
   const double rw = (1.0 - broken[b]) * omega[b];
-  const double spk = sp[k];
+  const double spk = (fbond && fbond[b]) ? fsp[k] : sp[k];
   switch (kind[k]) {
     case Kind::small:
     case Kind::neo_hookean: {
@@ -1064,7 +1077,21 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
   const double vi = vol[i];
   if (shape_ok[i] && dsp[i] != 0.0) {
     double v[D];
-    matvec<D>(wt.data() + i * D2, hw.data() + i * D, v);
+    if (fbond) {
+      // hw_i without the fracture bonds (their water force does not depend on eps_v).
+      double raw[D], hwe[D];
+      for (int x = 0; x < D; ++x) raw[x] = 0.0;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (!fbond[b]) continue;
+        const double wv = omega[b] * vol[fam.neighbors[b]];
+        for (int x = 0; x < D; ++x) raw[x] += wv * xi[b * D + x];
+      }
+      matvec<D>(kinv_w.data() + i * D2, raw, hwe);
+      for (int x = 0; x < D; ++x) hwe[x] = hw[i * D + x] - hwe[x];
+      matvec<D>(wt.data() + i * D2, hwe, v);
+    } else {
+      matvec<D>(wt.data() + i * D2, hw.data() + i * D, v);
+    }
     for (int x = 0; x < D; ++x) v[x] *= vi * dsp[i];
     spread(i, v);
   }
@@ -1072,6 +1099,7 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
     const Index j = fam.neighbors[b];
     if (!shape_ok[j] || dsp[j] == 0.0) continue;
     const Index r = fam.reverse[b];
+    if (fbond && fbond[r]) continue;
     double a[D], v[D];
     matvec<D>(kinv_w.data() + j * D2, xi.data() + r * D, a);
     matvec<D>(wt.data() + j * D2, a, v);
@@ -1251,6 +1279,17 @@ void Mechanics::tangent(std::span<const double> u, const WaterLoad& water,
     throw InputError("", "mechanics: tangent matrix does not have tangent_pattern()");
   }
   m.set_water(water);
+  if (m.fbond) {
+    for (Index i = 0; i < m.n; ++i) {
+      if (m.kind[i] != Kind::neo_hookean) continue;
+      for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
+        if (m.fbond[b]) {
+          throw InputError("", "mechanics: the fracture water force is not available with the "
+                               "neo-Hookean model");
+        }
+      }
+    }
+  }
   if (m.dim == 2) {
     m.evaluate<2>(u.data(), true, false);
     m.tangent_rows<2>(k);

@@ -49,6 +49,15 @@ struct WaterLoad {
   /// When given, tangent() adds the derivative of the water force through eps_v(u)
   /// (a rank-1 term per point); internal_force() does not read it. Empty: no coupling.
   std::span<const double> d_saturation_pressure_d_volumetric_strain{};
+  /// Fracture water force (design §6.1, §6.2; (50)-(52), (94)): one flag per bond, 1 on
+  /// Gamma_force bonds (both ends fracture points, the bond broken). On a flagged bond
+  /// b = (i -> j) the kernel takes fracture_saturation_pressure[i] = S_f p_f (one value per
+  /// point) instead of S_r p_w, same kernel and sign: T_f = omega (S_f p_f) W K^-1 xi. The
+  /// fracture pressure is the predictor (74), independent of u, so the undrained slope
+  /// does not act on flagged bonds. Empty: no fracture water (the previous behaviour,
+  /// bitwise). tangent() refuses flagged bonds at neo-Hookean points (InputError).
+  std::span<const std::uint8_t> fracture_bond{};
+  std::span<const double> fracture_saturation_pressure{};
 };
 
 /// Points whose shape tensor was degenerate at the last update_bonds().

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
+#include <string>
 
 #include "core/error.hpp"
 #include "discretization/crack.hpp"
@@ -15,6 +17,13 @@ namespace {
 InputError scene_error(const io::Scene& scene, const io::SourceLocation& where,
                        const std::string& key, const std::string& message) {
   return InputError({Diagnostic{scene.file, where.line, where.column, key, message}});
+}
+
+/// A number for a message: %g (std::to_string prints 1e308 with 309 digits, 1e-30 as 0).
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
 }
 
 }  // namespace
@@ -39,7 +48,8 @@ io::Model build_model(const io::Scene& scene, const CadBackend* cad) {
   if (model.points.size() == 0)
     throw InputError(
         {Diagnostic{scene.file, 0, 0, "geometry.domain",
-                    "the domain holds no lattice point at spacing " + std::to_string(g.spacing)}});
+                    "the domain holds no lattice point at spacing " + short_number(g.spacing) +
+                        " m"}});
 
   // Fictitious boundary layers (appended points, their own node sets).
   std::map<std::string, std::vector<Index>> sets;
@@ -182,13 +192,13 @@ void check_model_against_scene(const io::Model& model, const io::Scene& scene,
   const double d = scene.geometry.spacing;
   if (std::abs(p.spacing - d) > 1e-9 * d)
     errors.push_back({model_path, 0, 0, "spacing",
-                      "model spacing " + std::to_string(p.spacing) + " differs from the scene's " +
-                          std::to_string(d) + " (rebuild it with ppm-pre)"});
+                      "model spacing " + short_number(p.spacing) + " differs from the scene's " +
+                          short_number(d) + " (rebuild it with ppm-pre)"});
   const double delta = scene.geometry.horizon();
   if (std::abs(model.horizon - delta) > 1e-9 * delta)
     errors.push_back({model_path, 0, 0, "horizon",
-                      "model horizon " + std::to_string(model.horizon) +
-                          " differs from the scene's " + std::to_string(delta)});
+                      "model horizon " + short_number(model.horizon) +
+                          " differs from the scene's " + short_number(delta)});
   for (const auto& bc : scene.boundary_conditions)
     if (!model.sets.count(bc.set))
       errors.push_back({scene.file, bc.where.line, bc.where.column, "boundary_conditions.set",

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <sstream>
@@ -10,6 +12,7 @@
 #include "core/error.hpp"
 #include "linalg/linear_solver.hpp"
 #include "physics/flow.hpp"
+#include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
 #include "solver/newton.hpp"
 
@@ -169,23 +172,35 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   bool water_nonlinear_ = false;  // unsaturated: S(p~) p~ is nonlinear in u
 };
 
-/// The flow stage (84)-(90) as a NonlinearSystem in the pressures.
+/// The flow stage (84)-(90) as a NonlinearSystem in the pressures: x = p (N), or with
+/// fracture flow x = [p; p_f] (N + P_f, (87)), the size growing with the fracture set.
 class FlowSystem final : public solver::NonlinearSystem {
  public:
   FlowSystem(physics::Flow& flow, bool depends_on_x) : flow_(flow), depends_on_x_(depends_on_x) {
     pattern_ = flow.tangent_pattern();
     constrained_.assign(flow.num_dofs(), 0);
   }
-  Index size() const override { return flow_.num_dofs(); }
+  Index size() const override { return ff_ ? ff_->num_unknowns() : flow_.num_dofs(); }
   void residual(std::span<const double> p, std::span<double> r) override {
-    flow_.residual(p, step_, r);
+    if (ff_)
+      ff_->residual(flow_, p, step_, fstep_, r);
+    else
+      flow_.residual(p, step_, r);
   }
   void jacobian(std::span<const double> p, linalg::CsrMatrix& a) override {
-    flow_.tangent(p, step_, a);
+    if (ff_)
+      ff_->tangent(flow_, p, step_, fstep_, a);
+    else
+      flow_.tangent(p, step_, a);
   }
-  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  const linalg::CsrMatrix& pattern() const override {
+    return ff_ ? ff_->tangent_pattern(flow_) : pattern_;
+  }
   std::uint64_t jacobian_version() const override { return version_; }
-  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  /// With fracture flow the tangent moves with the apertures of every step: refactorize.
+  bool jacobian_depends_on_x() const override { return depends_on_x_ || ff_ != nullptr; }
+  void set_fracture(physics::FractureFlow* ff) { ff_ = ff; }
+  void set_fracture_step(const physics::FractureStep& fs) { fstep_ = fs; }
   std::span<const std::uint8_t> constrained() const override { return constrained_; }
   double dirichlet_diagonal() const override { return diag_; }
   void set_step(const physics::FlowStep& step) {
@@ -198,6 +213,8 @@ class FlowSystem final : public solver::NonlinearSystem {
 
  private:
   physics::Flow& flow_;
+  physics::FractureFlow* ff_ = nullptr;
+  physics::FractureStep fstep_{};
   bool depends_on_x_;
   linalg::CsrMatrix pattern_;
   std::vector<std::uint8_t> constrained_;
@@ -258,13 +275,37 @@ struct Simulation::Impl {
   std::unique_ptr<solver::Newton> flow_newton;
   std::vector<double> p, pdot, eps_v, vdot;  // state at t_n
   std::vector<double> trf_n;                 // tr F(u_n) with the bonds of step n
+  // Fixed-stress split: the flow stage's extra volume S_n^2 (p - p_ref)/K_p that the
+  // displacement has not yet realized (eps_v = tr F(u) - 1 + lag); zero otherwise.
+  io::SplitScheme split = io::SplitScheme::undrained;
+  std::vector<double> lag, lag_new, inv_kp, comp, deps_flow, sat_n;
   std::vector<double> base, slope, p_tilde, sp, dsp, deps, fbuf, source, source_n, p_new, vdot_new,
       flow_r;
   std::vector<DofCondition> pressure_bc, flux_bc;
   std::function<physics::WaterLoad(std::span<const double>)> water_fn;
   double rho_w = 1000.0;
-  double mass_error = 0.0;  // last step's water balance error, relative to the water mass
+  double mass_error = 0.0;
+  static constexpr double p_scale = 1.0;  // pressure floor of the coupling test [Pa]  // last
+                                          // step's water balance error, relative to the water mass
   int flow_iterations = 0;
+  std::vector<physics::FlowMaterial> flow_mats;
+  std::vector<std::uint8_t> flow_cons_bulk;  // Dirichlet pressure points [N]
+
+  // Fracture flow (design §6.2, §6.3): one fracture pressure per fracture point, in the
+  // order the points became fracture points (FractureFlow's numbering).
+  std::unique_ptr<physics::FractureFlow> ff;
+  std::vector<double> pf, pfdot, af;  // state at t_n [P_f]: p_f, pdot_f, flow aperture a_f,n
+  double fracture_mass_n = 0.0;       // fracture water at t_n [kg]
+  std::vector<Index> fpoints_start;   // fracture set at the start of the step (for revert)
+  std::vector<double> pf_tilde;       // predictor (74) (fixed_stress: latest iterate)
+  std::vector<double> fsp;            // [N] S_f p~_f at fracture points (mechanical stage)
+  std::vector<std::uint8_t> gforce;   // [nnz] Gamma_force of the mechanical stage
+  std::vector<double> fx, fx_r, pf_new, pf_n_step, af_n_step, af_new, af_raw;
+  std::vector<std::uint8_t> fcreated;
+  std::vector<DofCondition> fracture_bc;  // dof = point index
+  std::vector<Index> fbc_of_point;        // [N] index into fracture_bc or -1
+  double fracture_mass_new = 0.0;
+  Index flow_pattern_version = -1;
   // Step controller (part of the checkpointed state).
   double dt_current = 0.0;
   int level = 0;
@@ -280,10 +321,6 @@ struct Simulation::Impl {
       throw InputError({Diagnostic{s.file, 0, 0, "physics.rigid_skeleton",
                                    "flow-only scenes on a rigid skeleton are not wired into "
                                    "ppm-solve yet (the flow operator supports them)"}});
-    if (fluid && s.physics.fracture_flow)
-      throw InputError({Diagnostic{s.file, 0, 0, "physics.fracture_flow",
-                                   "fracture flow is not implemented yet; set fracture_flow: "
-                                   "false"}});
     inertia = s.physics.inertia;
     gravity = s.physics.gravity;
 
@@ -422,6 +459,7 @@ struct Simulation::Impl {
     newton = std::make_unique<solver::Newton>(no, *linear);
 
     if (fluid) setup_flow(threads, mo.family);
+    if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
     if (!inertia) freeze_isolated_points();
     evaluate_external(0.0, f_ext_n);
     e_stored = mech->stored_energy(u);
@@ -453,6 +491,7 @@ struct Simulation::Impl {
       rho_w = f.density;
       mats.push_back(fm);
     }
+    flow_mats = mats;
     physics::FlowOptions opt;
     opt.horizon = m.horizon;
     opt.family = fo;
@@ -473,9 +512,17 @@ struct Simulation::Impl {
 
     const Index n = n_points;
     p.assign(n, s.initial.pore_pressure);
-    for (auto* v : {&pdot, &eps_v, &vdot, &trf_n, &base, &slope, &p_tilde, &sp, &dsp, &deps,
-                    &source, &source_n, &p_new, &vdot_new, &flow_r})
+    for (auto* v : {&pdot,   &eps_v, &vdot,    &trf_n,  &base,     &slope,     &p_tilde,
+                    &sp,     &dsp,   &deps,    &source, &source_n, &p_new,     &vdot_new,
+                    &flow_r, &lag,   &lag_new, &inv_kp, &comp,     &deps_flow, &sat_n})
       v->assign(n, 0.0);
+    split = s.physics.split;
+    for (Index i = 0; i < n; ++i) {
+      const auto& mod =
+          std::visit([](const auto& mm) -> const material::ElasticModuli& { return mm.moduli; },
+                     s.materials[m.points.region[i]].model);
+      inv_kp[i] = 1.0 / (mod.bulk + 4.0 * mod.shear / 3.0);  // constrained modulus
+    }
     fbuf.assign(n * dim * dim, 0.0);
     auto& cons = flow_system->constrained_mut();
     for (const auto& bc : s.boundary_conditions) {
@@ -491,6 +538,7 @@ struct Simulation::Impl {
       }
     }
     for (const auto& pc : pressure_bc) p[pc.dof] = (*pc.value)(0.0, pc.x, pc.y, pc.z);
+    flow_cons_bulk = cons;
     {
       // Eliminated rows get the mean diagonal of the flow tangent.
       linalg::CsrMatrix k = flow->tangent_pattern();
@@ -513,20 +561,88 @@ struct Simulation::Impl {
         double tr = 0.0;
         for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
         deps[i] = tr - trf_n[i];
-        p_tilde[i] = base[i] + slope[i] * deps[i];
+        p_tilde[i] = base[i] + slope[i] * (deps[i] - lag[i]);
       }
       flow->saturation_pressure(p_tilde, slope, sp, dsp);
       for (const auto& pc : pressure_bc) dsp[pc.dof] = 0.0;
       physics::WaterLoad w;
       w.saturation_pressure = sp;
       w.d_saturation_pressure_d_volumetric_strain = dsp;
+      if (ff) {
+        w.fracture_bond = gforce;
+        w.fracture_saturation_pressure = fsp;
+      }
       return w;
     };
     system->set_water(&water_fn, nonlinear);
     layout.pressure_unknowns = n;
+    const char* split_name = split == io::SplitScheme::undrained      ? "undrained split"
+                             : split == io::SplitScheme::fixed_stress ? "fixed-stress split"
+                                                                      : "drained split";
     layout.stages.push_back(
         std::string(s.physics.fluid == io::FluidPhysics::saturated ? "saturated" : "unsaturated") +
-        " flow (undrained split, beta3 = " + std::to_string(s.time.beta3) + ")");
+        " flow (" + split_name + ", beta3 = " + std::to_string(s.time.beta3) + ")");
+  }
+
+  /// Fracture flow on top of the bulk flow: the same materials, fracture points of the
+  /// pre-cut bonds from the start with p_f = p_w and the floor aperture, fracture-pressure
+  /// conditions on the members of their sets that are (or become) fracture points.
+  void setup_fracture_flow(int threads, const discretization::FamilyOptions& fo) {
+    const auto& s = scene;
+    const auto& m = model;
+    physics::FractureFlowOptions opt;
+    opt.horizon = m.horizon;
+    opt.family = fo;
+    opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
+    opt.threads = threads;
+    for (const auto& ms : s.materials)
+      if (ms.fracture && ms.fracture->damage_threshold) {
+        opt.damage_threshold = *ms.fracture->damage_threshold;
+        break;
+      }
+    ff = std::make_unique<physics::FractureFlow>(m.points, m.family, flow_mats, m.points.region,
+                                                 opt);
+    ff->update_bonds(broken);
+    fbc_of_point.assign(n_points, -1);
+    for (const auto& bc : s.boundary_conditions) {
+      if (!bc.fracture_pressure) continue;
+      for (Index q : m.sets.at(bc.set)) {
+        const double* xq = m.points.coords(q);
+        fbc_of_point[q] = static_cast<Index>(fracture_bc.size());
+        fracture_bc.push_back({q, &*bc.fracture_pressure, xq[0], xq[1], dim == 3 ? xq[2] : 0.0});
+      }
+    }
+    const auto& fp = ff->fracture_points();
+    const Index nf = static_cast<Index>(fp.size());
+    pf.assign(nf, 0.0);
+    pfdot.assign(nf, 0.0);
+    af.assign(nf, ff->flow_aperture(0.0));
+    for (Index f = 0; f < nf; ++f) pf[f] = fracture_value(fp[f], 0.0, p[fp[f]]);
+    ff->set_aperture(af);
+    fracture_mass_n = ff->fracture_water_mass(pf);
+    fsp.assign(n_points, 0.0);
+    gforce.assign(n_bonds, 0);
+    flow_system->set_fracture(ff.get());
+    layout.fracture_pressure_unknowns = nf;
+    std::ostringstream os;
+    os << "fracture flow (phi_cr = " << ff->damage_threshold() << ", h_b = " << ff->band_thickness()
+       << " m)";
+    layout.stages.push_back(os.str());
+  }
+
+  /// The prescribed fracture pressure of point q at `time`, or `otherwise`.
+  double fracture_value(Index q, double time, double otherwise) const {
+    const Index k = fbc_of_point[q];
+    if (k < 0) return otherwise;
+    const auto& c = fracture_bc[k];
+    return (*c.value)(time, c.x, c.y, c.z);
+  }
+
+  /// The fracture water load of the mechanical stage from p~_f (current fracture set).
+  void set_fracture_load() {
+    ff->fracture_saturation_pressure(pf_tilde, fsp);
+    const auto& g = ff->gamma_force();
+    gforce.assign(g.begin(), g.end());
   }
 
   void evaluate_sources(double time, std::vector<double>& out) const {
@@ -554,24 +670,53 @@ struct Simulation::Impl {
     us.volumetric_strain_n = eps_v;
     us.volumetric_rate_n = vdot;
     us.source_n = source_n;
-    // The paper's (71): the step-n flux enters the predictor. With stiff water
+    // undrained: the paper's (71), the step-n flux in the predictor: with stiff water
     // (M >> K_v) the mechanical stage is nearly isochoric, so this term is what lets the
-    // skeleton consolidate; without it (explicit_flow = false) Terzaghi is 67 % off.
-    us.explicit_flow = true;
+    // skeleton consolidate (without it Terzaghi is 67 % off). fixed_stress / drained: the
+    // mechanics sees the latest pressure; fixed_stress relaxes the skeleton at fixed
+    // total stress in the flow stage (comp) and iterates the two stages.
+    us.explicit_flow = split == io::SplitScheme::undrained;
     flow->undrained_coefficients(us, base, slope);
-    system->bump_version();  // the coupling slope moves with the porosity: refactor once
+    flow->saturation(p, sat_n);
+    for (Index i = 0; i < n_points; ++i) {
+      comp[i] = split == io::SplitScheme::fixed_stress ? sat_n[i] * sat_n[i] * inv_kp[i] : 0.0;
+      if (split == io::SplitScheme::drained || split == io::SplitScheme::fixed_stress) {
+        base[i] = p[i];
+        slope[i] = 0.0;
+      }
+    }
+    // The coupling slope moves with the porosity: refactor once (the slope is zero in
+    // the drained and fixed-stress splits, whose mechanical tangent does not change).
+    if (split == io::SplitScheme::undrained) system->bump_version();
     for (const auto& pc : pressure_bc) {
       base[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
       slope[pc.dof] = 0.0;
     }
     trace_f(u, trf_n);
+    if (ff) {
+      // Fracture pressure of the mechanical stage: the predictor (74) (undrained), or
+      // p_f,n when the mechanics sees the latest pressure (drained, fixed_stress).
+      const Index nf = static_cast<Index>(pf.size());
+      const auto& fp = ff->fracture_points();
+      pf_tilde.resize(nf);
+      for (Index f = 0; f < nf; ++f) {
+        const double pred = split == io::SplitScheme::undrained
+                                ? physics::fracture_predictor(pf[f], pfdot[f], dt)
+                                : pf[f];
+        pf_tilde[f] = fracture_value(fp[f], t1, pred);
+      }
+      set_fracture_load();
+      fpoints_start = fp;
+    }
   }
 
   /// The flow stage (84)-(90) on the updated configuration x. False when Newton fails.
   bool flow_stage(double dt, double t1, std::string* why) {
     const double b3 = scene.time.beta3;
-    for (Index i = 0; i < n_points; ++i)
-      vdot_new[i] = physics::beta3_rate(deps[i], dt, b3, vdot[i]);
+    for (Index i = 0; i < n_points; ++i) {
+      deps_flow[i] = deps[i] - lag[i];  // volume change of the flow state in this stage
+      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+    }
     evaluate_sources(t1, source);
     physics::FlowStep fs;
     fs.dt = dt;
@@ -579,32 +724,65 @@ struct Simulation::Impl {
     fs.volumetric_strain_n = eps_v;
     fs.volumetric_rate = vdot_new;
     fs.source = source;
+    if (split == io::SplitScheme::fixed_stress) {
+      fs.drained_compliance = comp;
+      fs.pressure_reference = p_tilde;
+      fs.beta3 = b3;
+    }
     flow_system->set_step(fs);
     p_new = p_tilde;
     for (const auto& pc : pressure_bc) p_new[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+    if (ff) prepare_fracture_stage(t1);
     auto no = flow_newton->options();
     double scale = 0.0;
     for (Index i = 0; i < n_points; ++i) scale += model.points.volume[i];
     no.atol = 1e-14 * scale;  // m^3 of water per step: far below any physical imbalance
     flow_newton->set_options(no);
-    const auto nr = flow_newton->solve(*flow_system, p_new);
+    const auto nr =
+        flow_newton->solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
     flow_iterations = nr.iterations;
     if (!nr.converged) {
       if (why) {
         std::ostringstream os;
         os << "flow Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
-        if (nr.worst_dof >= 0) os << "; worst residual at point " << nr.worst_dof;
+        if (nr.worst_dof >= n_points && ff)
+          os << "; worst residual at the fracture pressure of point "
+             << ff->fracture_points()[nr.worst_dof - n_points];
+        else if (nr.worst_dof >= 0)
+          os << "; worst residual at point " << nr.worst_dof;
         *why = os.str();
       }
       return false;
     }
     // Water balance (design §6.3): mass change = sources + what the Dirichlet points
-    // supplied; the difference is bounded by the Newton tolerance.
-    flow->residual(p_new, fs, flow_r);
+    // supplied; the difference is bounded by the Newton tolerance. With fracture flow the
+    // water is bulk + fracture (FractureFlow::water_mass), the fracture water at t_n that
+    // of the old fracture points (a new one takes its water from its own bulk).
+    double m1_fracture = 0.0, supplied_fracture = 0.0;
+    if (ff) {
+      const Index nf = ff->num_fracture_points();
+      std::copy_n(fx.begin(), n_points, p_new.begin());
+      pf_new.assign(fx.begin() + n_points, fx.end());
+      ff->residual(*flow, fx, fs, fstep_of(), fx_r);
+      std::copy_n(fx_r.begin(), n_points, flow_r.begin());
+      const auto& cons = flow_system->constrained();
+      for (Index f = 0; f < nf; ++f)
+        if (cons[n_points + f]) supplied_fracture += rho_w * fx_r[n_points + f];
+      m1_fracture = ff->fracture_water_mass(pf_new);
+      fracture_mass_new = m1_fracture;
+    } else {
+      flow->residual(p_new, fs, flow_r);
+    }
+    for (Index i = 0; i < n_points; ++i) {
+      lag_new[i] = comp[i] * (p_new[i] - p_tilde[i]);
+      deps_flow[i] += lag_new[i];
+      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+    }
     std::vector<double> eps1(eps_v);
-    for (Index i = 0; i < n_points; ++i) eps1[i] += deps[i];
-    const double m1 = flow->water_mass(p_new, eps1), m0 = flow->water_mass(p, eps_v);
-    double supplied = 0.0;
+    for (Index i = 0; i < n_points; ++i) eps1[i] += deps_flow[i];
+    const double m1 = flow->water_mass(p_new, eps1) + m1_fracture;
+    const double m0 = flow->water_mass(p, eps_v) + (ff ? fracture_mass_n : 0.0);
+    double supplied = supplied_fracture;
     const auto& cons = flow_system->constrained();
     for (Index i = 0; i < n_points; ++i) {
       supplied += dt * rho_w * model.points.volume[i] * source[i];
@@ -614,12 +792,79 @@ struct Simulation::Impl {
     return true;
   }
 
+  /// The fracture part of a flow stage (re-entrant: reads only the state at t_n and the
+  /// current fracture set): p_f,n (p_w,n for new unknowns, flagged created), a_f,n (the
+  /// floored aperture of u_n for new ones), a_f,n+1 from the mechanical stage's x, the
+  /// Dirichlet rows N + f of fracture-pressure conditions, and the start [p~; p~_f].
+  void prepare_fracture_stage(double t1) {
+    const Index n = n_points, nf = ff->num_fracture_points();
+    const Index nf0 = static_cast<Index>(pf.size());
+    const auto& fp = ff->fracture_points();
+    pf_n_step.resize(nf);
+    af_n_step.resize(nf);
+    af_new.resize(nf);
+    af_raw.resize(nf);
+    fcreated.assign(nf, 0);
+    std::copy(pf.begin(), pf.end(), pf_n_step.begin());
+    std::copy(af.begin(), af.end(), af_n_step.begin());
+    if (nf > nf0) {
+      ff->aperture(u, af_raw);
+      for (Index f = nf0; f < nf; ++f) {
+        pf_n_step[f] = p[fp[f]];
+        af_n_step[f] = ff->flow_aperture(af_raw[f]);
+        fcreated[f] = 1;
+      }
+    }
+    ff->aperture(x, af_raw);
+    for (Index f = 0; f < nf; ++f) af_new[f] = ff->flow_aperture(af_raw[f]);
+    ff->set_aperture(af_new);
+    flow_system->set_fracture_step(fstep_of());
+    auto& cons = flow_system->constrained_mut();
+    cons.assign(n + nf, 0);
+    std::copy(flow_cons_bulk.begin(), flow_cons_bulk.end(), cons.begin());
+    fx.resize(n + nf);
+    fx_r.resize(n + nf);
+    std::copy(p_new.begin(), p_new.end(), fx.begin());
+    for (Index f = 0; f < nf; ++f) {
+      const double start = f < static_cast<Index>(pf_tilde.size()) ? pf_tilde[f] : p_tilde[fp[f]];
+      fx[n + f] = fracture_value(fp[f], t1, start);
+      if (fbc_of_point[fp[f]] >= 0) cons[n + f] = 1;
+    }
+    // A fracture set that changed since the last solve: a fresh Newton analyses the new
+    // pattern (the symbolic analysis is per pattern, not only per size).
+    ff->tangent_pattern(*flow);
+    if (ff->pattern_version() != flow_pattern_version) {
+      flow_newton = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+      flow_pattern_version = ff->pattern_version();
+    }
+  }
+
+  physics::FractureStep fstep_of() const {
+    physics::FractureStep f;
+    f.pressure_n = pf_n_step;
+    f.aperture_n = af_n_step;
+    f.created = fcreated;
+    return f;
+  }
+
   void commit_flow(double dt) {
     const double b3 = scene.time.beta3;
+    if (ff) {
+      const Index nf = static_cast<Index>(pf_new.size()), nf0 = static_cast<Index>(pf.size());
+      std::vector<double> rate(nf, 0.0);
+      for (Index f = 0; f < nf; ++f)
+        rate[f] = physics::beta3_rate(pf_new[f] - pf_n_step[f], dt, b3, f < nf0 ? pfdot[f] : 0.0);
+      pfdot.swap(rate);
+      pf = pf_new;
+      af = af_new;
+      fracture_mass_n = fracture_mass_new;
+      layout.fracture_pressure_unknowns = nf;
+    }
     for (Index i = 0; i < n_points; ++i) {
       pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
-      eps_v[i] += deps[i];
+      eps_v[i] += deps_flow[i];
     }
+    lag.swap(lag_new);
     p.swap(p_new);
     vdot.swap(vdot_new);
     source_n = source;
@@ -673,6 +918,11 @@ struct Simulation::Impl {
         mech->update_bonds(broken);
         system->bump_version();
         if (fluid) flow->update_bonds(broken);
+        if (ff) {
+          // The fracture set is irreversible inside FractureFlow: put back the step's.
+          ff->update_bonds(broken);
+          ff->set_fracture_points(fpoints_start);
+        }
       }
     };
     Index new_total = 0;
@@ -710,12 +960,20 @@ struct Simulation::Impl {
     if (fluid) {
       // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
       water_fn(x);  // Delta eps_v and p~ at the converged displacement
-      if (new_total > 0) flow->update_bonds(broken);
+      if (new_total > 0) {
+        flow->update_bonds(broken);
+        // New fracture points get unknowns; flow_stage starts them at p_f = p_w,n.
+        if (ff) ff->update_bonds(broken);
+      }
       if (!flow_stage(dt, t1, why)) {
         revert_bonds();
         return false;
       }
       rep.newton_iterations_flow = flow_iterations;
+      if (split == io::SplitScheme::fixed_stress && !couple(dt, t1, rep, why)) {
+        revert_bonds();
+        return false;
+      }
     }
     if (fracture) commit_bonds();
     // Accept the step: reactions and energies from the converged residual.
@@ -763,6 +1021,61 @@ struct Simulation::Impl {
     rep.wall_seconds = seconds_since(t0);
     last = rep;
     return true;
+  }
+
+  /// Fixed-stress coupling iterations on the updated bonds: mechanics at the latest flow
+  /// pressure, then the flow stage relaxed about it, until the pressure stops moving
+  /// (max |p_k+1 - p_k| <= rtol max(max |p|, q_scale)). Converged, the step is the fully
+  /// implicit one. False (step rejected) when it does not converge.
+  bool couple(double dt, double t1, StepReport& rep, std::string* why) {
+    const double tol = scene.solver.coupling_rtol;
+    double change = 0.0;
+    for (int k = 1;; ++k) {
+      double pmax = 0.0;
+      change = 0.0;
+      for (Index i = 0; i < n_points; ++i) {
+        pmax = std::max({pmax, std::abs(p_new[i]), std::abs(p[i])});
+        change = std::max(change, std::abs(p_new[i] - p_tilde[i]));
+      }
+      // Fracture pressures count too; a fracture set that grew needs one more pass.
+      bool same_set = true;
+      if (ff) {
+        same_set = pf_new.size() == pf_tilde.size();
+        for (std::size_t f = 0; f < std::min(pf_new.size(), pf_tilde.size()); ++f) {
+          pmax = std::max(pmax, std::abs(pf_new[f]));
+          change = std::max(change, std::abs(pf_new[f] - pf_tilde[f]));
+        }
+      }
+      const double scale = std::max({pmax, p_scale, 1e-300});
+      if (same_set && change <= tol * scale) return true;
+      if (k >= scene.solver.coupling_max_iterations) break;
+      base = p_new;  // slope is zero: the tangent is unchanged, only the load moves
+      if (ff) {
+        pf_tilde = pf_new;  // the mechanics at the latest fracture pressure and set
+        set_fracture_load();
+      }
+      auto nr = newton->solve(*system, x);
+      rep.newton_iterations += nr.iterations;
+      rep.factorizations += nr.factorizations;
+      rep.coupling_iterations++;
+      if (!nr.converged) {
+        if (why)
+          *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
+                 " at t = " + std::to_string(t1) + ": " + nr.failure;
+        return false;
+      }
+      water_fn(x);
+      if (!flow_stage(dt, t1, why)) return false;
+      rep.newton_iterations_flow += flow_iterations;
+    }
+    if (why) {
+      std::ostringstream os;
+      os << "fixed-stress coupling did not converge in " << scene.solver.coupling_max_iterations
+         << " iterations at t = " << t1 << " (dt = " << dt << "): max pressure change " << change
+         << " Pa";
+      *why = os.str();
+    }
+    return false;
   }
 
   /// Trapezoidal bond energy (design §6.2) from the start-of-step state to the trial
@@ -870,6 +1183,14 @@ struct Simulation::Impl {
       c.reals["eps_v"] = eps_v;
       c.reals["vdot"] = vdot;
       c.reals["source_n"] = source_n;
+      c.reals["volume_lag"] = lag;
+    }
+    if (ff) {
+      const auto& fp = ff->fracture_points();
+      c.reals["fracture_points"] = std::vector<double>(fp.begin(), fp.end());
+      c.reals["p_f"] = pf;
+      c.reals["pdot_f"] = pfdot;
+      c.reals["aperture_f"] = af;
     }
     if (fracture) {
       c.reals["bond_energy"] = bond_energy;
@@ -918,8 +1239,40 @@ struct Simulation::Impl {
       real("eps_v", eps_v);
       real("vdot", vdot);
       real("source_n", source_n);
+      real("volume_lag", lag);
       flow->update_bonds(broken);
       flow_newton->invalidate();
+    }
+    if (ff) {
+      auto list = [&](const char* name) -> const std::vector<double>& {
+        auto f = c.reals.find(name);
+        if (f == c.reals.end())
+          throw InputError(file, std::string("/checkpoint/") + name + ": missing");
+        return f->second;
+      };
+      const auto& fp = list("fracture_points");
+      std::vector<Index> points(fp.size());
+      for (std::size_t k = 0; k < fp.size(); ++k) {
+        if (!(fp[k] >= 0.0 && fp[k] < static_cast<double>(n_points)) || fp[k] != std::floor(fp[k]))
+          throw InputError(file, "/checkpoint/fracture_points: not point indices of this model");
+        points[k] = static_cast<Index>(fp[k]);
+      }
+      pf.assign(points.size(), 0.0);
+      pfdot.assign(points.size(), 0.0);
+      af.assign(points.size(), 0.0);
+      real("p_f", pf);
+      real("pdot_f", pfdot);
+      real("aperture_f", af);
+      ff->update_bonds(broken);
+      try {
+        ff->set_fracture_points(points);
+        ff->set_aperture(af);
+      } catch (const Error& e) {
+        throw InputError(file, std::string("/checkpoint: fracture state: ") + e.what());
+      }
+      fracture_mass_n = ff->fracture_water_mass(pf);
+      layout.fracture_pressure_unknowns = static_cast<Index>(points.size());
+      flow_pattern_version = -1;
     }
     if (fracture) {
       real("bond_energy", bond_energy);
@@ -998,6 +1351,25 @@ std::vector<double> Simulation::saturation() const {
   std::vector<double> out(impl_->n_points);
   impl_->flow->saturation(impl_->p, out);
   return out;
+}
+std::vector<double> Simulation::fracture_pressure() const {
+  const auto& s = *impl_;
+  if (!s.ff) return {};
+  std::vector<double> out(s.n_points, std::numeric_limits<double>::quiet_NaN());
+  const auto& fp = s.ff->fracture_points();
+  for (std::size_t f = 0; f < s.pf.size(); ++f) out[fp[f]] = s.pf[f];
+  return out;
+}
+std::vector<double> Simulation::aperture() const {
+  const auto& s = *impl_;
+  if (!s.ff) return {};
+  std::vector<double> out(s.n_points, 0.0);
+  const auto& fp = s.ff->fracture_points();
+  for (std::size_t f = 0; f < s.af.size(); ++f) out[fp[f]] = s.af[f];
+  return out;
+}
+Index Simulation::fracture_pressure_unknowns() const {
+  return impl_->ff ? impl_->ff->num_fracture_points() : 0;
 }
 double Simulation::water_balance_error() const {
   return impl_->mass_error;
@@ -1084,6 +1456,9 @@ RunSummary Simulation::run(const RunOptions& options) {
     if (s.fluid && wants(io::FieldName::pressure)) sd.fields["pressure"] = {s.p, 1};
     if (s.fluid && wants(io::FieldName::saturation))
       sd.fields["saturation"] = {this->saturation(), 1};
+    if (s.ff && wants(io::FieldName::fracture_pressure))
+      sd.fields["fracture_pressure"] = {this->fracture_pressure(), 1};
+    if (s.ff && wants(io::FieldName::aperture)) sd.fields["aperture"] = {this->aperture(), 1};
     if (wants(io::FieldName::dissipated_energy) && s.fracture)
       sd.fields["dissipated_energy"] = {s.dissipated, 1};
     if (wants(io::FieldName::broken) || s.fracture) sd.broken = s.broken;
@@ -1094,8 +1469,9 @@ RunSummary Simulation::run(const RunOptions& options) {
   for (const auto& st : s.layout.stages) stages += (stages.empty() ? "" : ", ") + st;
   obs.on_start("stages: " + stages +
                "; unknowns: " + std::to_string(s.layout.displacement_unknowns) + " displacement, " +
-               std::to_string(s.layout.pressure_unknowns) +
-               " pressure, 0 fracture pressure; points: " + std::to_string(s.n_points) +
+               std::to_string(s.layout.pressure_unknowns) + " pressure, " +
+               std::to_string(s.layout.fracture_pressure_unknowns) +
+               " fracture pressure; points: " + std::to_string(s.n_points) +
                ", bonds: " + std::to_string(s.n_bonds));
 
   const double dt_nominal = scene.time.step;

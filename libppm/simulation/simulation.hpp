@@ -29,6 +29,7 @@ struct StepReport {
   int factorizations = 0;
   int cutbacks = 0;  ///< cut-backs before this step succeeded
   int staggered_solves = 0;
+  int coupling_iterations = 0;  ///< extra mechanics + flow passes (fixed_stress split)
   Index new_broken_bonds = 0;
   Index broken_bonds = 0;  ///< bonds broken during the run so far (pre-cut excluded)
   double residual = 0.0;
@@ -110,9 +111,18 @@ class Simulation {
   std::span<const double> bond_energy() const;
   std::vector<double> damage() const;                 ///< (38), pre-cut bonds counted
   std::span<const double> dissipated_energy() const;  ///< J/m^3 per point
-  std::span<const double> pressure() const;  ///< p_w per point [Pa] (empty if dry)
-  std::vector<double> saturation() const;    ///< S_r per point (empty if dry)
-  double water_balance_error() const;        ///< last step, relative to the water mass
+  std::span<const double> pressure() const;           ///< p_w per point [Pa] (empty if dry)
+  std::vector<double> saturation() const;             ///< S_r per point (empty if dry)
+  /// Fracture pressure p_f per point [Pa]: NaN where a point is not a fracture point;
+  /// empty without fracture flow.
+  std::vector<double> fracture_pressure() const;
+  /// Flow aperture a_f per point [m] (floored, design §6.2): 0 where a point is not a
+  /// fracture point; empty without fracture flow.
+  std::vector<double> aperture() const;
+  /// P_f: fracture-pressure unknowns now (0 without fracture flow).
+  Index fracture_pressure_unknowns() const;
+  /// Last step, relative to the water mass (bulk + fracture water with fracture flow).
+  double water_balance_error() const;
   /// Sum of the residual (the force the constraints apply) over a set's points.
   std::vector<double> reaction(const std::string& set) const;
   double external_work() const;

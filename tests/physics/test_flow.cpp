@@ -499,6 +499,16 @@ TEST_P(FlowTangent, MatchesCentralDifferences) {
   RecordProperty("tangent_error", sci(e1));
   // Rigid skeleton, no sources.
   EXPECT_LT(flow_tangent_error(flow, p, FlowStep{dt, pn, {}, {}, {}}, h), 1e-6);
+  // With the fixed-stress correction of the flow stage (beta3 = 0.7).
+  const std::vector<double> comp = random_vector(np, 1e-9, 1e-7, 43);
+  std::vector<double> pref(np);
+  for (Index i = 0; i < np; ++i) pref[i] = p[i] * 1.1;
+  FlowStep fixed_stress = step;
+  fixed_stress.drained_compliance = comp;
+  fixed_stress.pressure_reference = pref;
+  fixed_stress.beta3 = 0.7;
+  const double e2 = flow_tangent_error(flow, p, fixed_stress, h);
+  EXPECT_LT(e2, 1e-6);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, FlowTangent,

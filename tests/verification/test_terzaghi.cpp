@@ -25,6 +25,8 @@ struct Column {
   double k_over_mu() const { return c * (Kv() + M()) / (Kv() * M()); }
   /// Drained boundary at the centre of the first Dirichlet row (3 drained rows on top).
   double h() const { return (rows - 3 + 0.5) * d; }
+  double flow_stabilization = 1.0;  // G_s of the flow state
+  std::string split = "fixed_stress";
 };
 
 double series(double p0, double z, double h, double c, double t) {
@@ -49,8 +51,9 @@ std::string scene_text(const Column& col, double dt, double end) {
      << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: " << col.K
      << "\n    shear_modulus: " << col.G << "\n    porosity: " << col.phi
      << "\n    fluid: {density: 1000, viscosity: 1.0e-3, permeability: " << col.k_over_mu() * 1e-3
-     << ", bulk_modulus: " << col.Kw << "}\n"
-     << "physics: {fluid: saturated, inertia: false}\n"
+     << ", bulk_modulus: " << col.Kw
+     << ", stabilization: " << col.flow_stabilization << "}\n"
+     << "physics: {fluid: saturated, inertia: false, split: " << col.split << "}\n"
      << "boundary_conditions:\n"
      << "  - {set: base, displacement: {x: 0, y: 0}}\n"
      << "  - {set: top, force_density: {y: " << -col.q / col.d << "}}\n"
@@ -62,7 +65,8 @@ std::string scene_text(const Column& col, double dt, double end) {
 
 /// Runs the column to each T_v in `times` and returns max |p - p_series| / p0 there.
 std::vector<double> run_column(const Column& col, double dt_over_tc,
-                               const std::vector<double>& times, double* worst_balance) {
+                               const std::vector<double>& times, double* worst_balance,
+                               double* overshoot = nullptr) {
   const double tc = col.h() * col.h() / col.c;  // T_v = t / tc
   const double dt = dt_over_tc * tc;
   const auto scene = io::parse_scene_text(scene_text(col, dt, times.back() * tc), "terzaghi.yaml");
@@ -77,6 +81,14 @@ std::vector<double> run_column(const Column& col, double dt_over_tc,
       EXPECT_TRUE(sim.advance(dt, &why)) << why;
       if (worst_balance)
         *worst_balance = std::max(*worst_balance, std::abs(sim.water_balance_error()));
+      if (overshoot) {
+        const auto p = sim.pressure();
+        for (Index i = 0; i < model.points.size(); ++i) {
+          if (std::binary_search(drain.begin(), drain.end(), i)) continue;
+          // The series never exceeds p0 (its value away from the drain at early times).
+          *overshoot = std::max(*overshoot, p[i] / col.p0() - 1.0);
+        }
+      }
     }
     const auto p = sim.pressure();
     double worst = 0.0;
@@ -85,25 +97,59 @@ std::vector<double> run_column(const Column& col, double dt_over_tc,
       const double z = model.points.coords(i)[1];
       worst = std::max(worst, std::abs(p[i] - series(col.p0(), z, col.h(), col.c, sim.time())));
     }
-    std::cout << "dt = " << dt_over_tc << " t_c, T_v = " << tv
+    std::cout << col.split << ", " << col.rows << " rows, G_s = " << col.flow_stabilization
+              << ", dt = " << dt_over_tc << " t_c, T_v = " << tv
               << ": max |p - p_series| / p0 = " << worst / col.p0() << "\n";
     errors.push_back(worst / col.p0());
   }
   return errors;
 }
 
-// Measured (h = 157.5 d = 52.5 delta, dt = 0.0025 t_c): 12.3 %, 6.0 %, 1.5 % at
-// T_v = 0.05, 0.2, 0.5. The late profile meets the issue's 2 %; the early-time error does
-// NOT (and it is not monotone in dt: 17.6 % at dt/2, 6.1 % at dt/4), which points at the
-// first steps after the instantaneous load (under investigation, see issue 4's note).
-// Asserted here: the late profile, and the water balance of every step.
-TEST(Terzaghi, LateProfileMatchesTheSeriesAndWaterIsConserved) {
+// The fixed-stress split (iterated to the fully implicit step), h = 157.5 d = 52.5 delta,
+// dt = 0.0025 t_c. Measured: 0.76 %, 1.22 %, 1.27 % at T_v = 0.05, 0.2, 0.5 (the floor at
+// late times is spatial: it does not move with dt); water balance ~2e-14 per step.
+TEST(Terzaghi, FixedStressProfilesMatchTheSeriesWithin2Percent) {
   const Column col;
+  double balance = 0.0;
+  const auto errors = run_column(col, 0.0025, {0.05, 0.2, 0.5}, &balance);
+  for (double e : errors) EXPECT_LT(e, 0.02);
+  std::cout << "worst water balance error per step (relative): " << balance << "\n";
+  EXPECT_LT(balance, 1e-10);
+  // Under refinement (h = 77.5 d, same dt / t_c) the late error is larger.
+  Column coarse;
+  coarse.rows = 80;
+  const auto e_coarse = run_column(coarse, 0.0025, {0.5}, nullptr);
+  EXPECT_GT(e_coarse[0], 1.3 * errors[2]);
+}
+
+// Steps of 1e-4 t_c: the pressure next to the drain must not rise above the undrained
+// value p0 (the series never does). What overshoot there is comes from the flow-state
+// stabilization at a front narrower than delta: measured 2.0 % with G_s = 1, 0.5 % with
+// G_s = 0.3 (the first step; it decays after).
+TEST(Terzaghi, TinyFirstStepDoesNotOvershoot) {
+  for (double gs : {1.0, 0.3}) {
+    Column col;
+    col.flow_stabilization = gs;
+    double overshoot = 0.0;
+    run_column(col, 1e-4, {0.002}, nullptr, &overshoot);
+    std::cout << "G_s = " << gs << ": max p / p0 - 1 over 20 steps = " << overshoot
+              << "\n";
+    EXPECT_LT(overshoot, gs == 1.0 ? 0.025 : 0.01);
+  }
+}
+
+// The paper's undrained split (71) with the step-n flux in the predictor, for comparison:
+// 12.3 %, 6.0 %, 1.5 % at T_v = 0.05, 0.2, 0.5 (dt = 0.0025 t_c), not monotone in dt
+// (17.6 % at dt/2, 6.1 % at dt/4): with stiff water (M >> K_v) the skeleton consolidates
+// only through the explicit step-n flux. Asserted: the late profile and the balance.
+TEST(Terzaghi, PaperUndrainedSplitLateProfileAndWaterBalance) {
+  Column col;
+  col.split = "undrained";
   double balance = 0.0;
   const auto errors = run_column(col, 0.0025, {0.05, 0.2, 0.5}, &balance);
   EXPECT_LT(errors[2], 0.02);  // T_v = 0.5
   EXPECT_LT(errors[1], 0.07);  // T_v = 0.2 (measured 6.0 %)
-  std::cout << "worst water balance error per step (relative): " << balance << "\n";
+  EXPECT_GT(errors[0], 0.05);  // the documented early-time lag (measured 12.3 %)
   EXPECT_LT(balance, 1e-8);
 }
 

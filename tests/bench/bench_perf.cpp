@@ -1,0 +1,485 @@
+// Whole-run performance benchmark (issue 8), driven by run_benchmarks.sh; writes one JSON
+// object to stdout. Sections (argv[1]):
+//   machine  STREAM triad bandwidth (a = b + s c, 24 bytes per element counted, 1 and 2
+//            threads) and a peak-flop kernel (independent FMA chains), both in this run.
+//   residual dim n [models]  residual (internal force) evaluations of an n^dim box,
+//            d = 1 mm, horizon 3.05 d, 1 and 2 threads, bonds/s, with the kernel's bytes and flops
+//            per bond.
+//   tangent dim n threads  tangent assembly, CHOLMOD analyze/factorize, solve times.
+//   step n threads  quasi-static 2D steps of a clamped, stretched elastic box through
+//            Simulation (the scene's solver: CHOLMOD, factorization reused): s/step.
+//   solver3d n threads  3D cracked correspondence block: CHOLMOD, Jacobi-CG, pcg_bond,
+//            matrix-free CG (plain and bond-preconditioned): iterations and times.
+// Every timing repeats until 0.4 s or 3 repetitions and keeps the minimum.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "io/scene.hpp"
+#include "linalg/linear_solver.hpp"
+#include "linalg/preconditioned_cg.hpp"
+#include "material/elastic.hpp"
+#include "physics/bond_stiffness.hpp"
+#include "physics/mechanics.hpp"
+#include "simulation/model_builder.hpp"
+#include "simulation/simulation.hpp"
+
+namespace {
+
+using ppm::Index;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Minimum wall time of f over repetitions (at least 3 or 0.4 s, at most `max_reps`).
+double time_min(const std::function<void()>& f, int max_reps = 50) {
+  double best = 1e300, total = 0.0;
+  for (int r = 0; r < max_reps; ++r) {
+    const auto t0 = Clock::now();
+    f();
+    const double t = seconds_since(t0);
+    best = std::min(best, t);
+    total += t;
+    if (r >= 2 && total > 0.4) break;
+  }
+  return best;
+}
+
+// ------------------------------------------------------------------ machine roofs
+
+double stream_triad(int threads) {
+  const Index n = 20'000'000;  // 3 x 160 MB, far beyond the caches
+  std::vector<double> a(n), b(n), c(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    a[i] = 0.0;
+    b[i] = 1.0;
+    c[i] = 2.0;
+  }
+  const double s = 3.0;
+  const double t = time_min(
+      [&] {
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (Index i = 0; i < n; ++i) a[i] = b[i] + s * c[i];
+      },
+      10);
+  if (a[n / 2] != 7.0) std::abort();
+  return 24.0 * static_cast<double>(n) / t;
+}
+
+/// 2 flops per FMA, 32 independent chains per thread (enough to hide FMA latency once
+/// the compiler vectorizes the inner loop over k).
+double peak_flops(int threads) {
+  const long iters = 20'000'000;
+  constexpr int kChains = 32;
+  double sink = 0.0;
+  const double t = time_min(
+      [&] {
+        double tot = 0.0;
+#pragma omp parallel num_threads(threads) reduction(+ : tot)
+        {
+          double acc[kChains];
+          for (int k = 0; k < kChains; ++k) acc[k] = 1.0 + 1e-3 * k;
+          const double m = 0.999999, a = 1e-7;
+          for (long it = 0; it < iters; ++it)
+#pragma omp simd
+            for (int k = 0; k < kChains; ++k) acc[k] = acc[k] * m + a;
+          for (int k = 0; k < kChains; ++k) tot += acc[k];
+        }
+        sink += tot;
+      },
+      5);
+  if (!std::isfinite(sink)) std::abort();
+  return 2.0 * kChains * static_cast<double>(iters) * threads / t;
+}
+
+// ------------------------------------------------------------------ lattices
+
+struct Lattice {
+  ppm::io::Scene scene;
+  ppm::io::Model model;
+};
+
+std::string vec(int dim, double v) {
+  std::string s = "[" + std::to_string(v);
+  for (int c = 1; c < dim; ++c) s += ", " + std::to_string(v);
+  return s + "]";
+}
+
+/// n^dim box, d = 1 mm, horizon_ratio m; extra YAML appended (sets, BCs, ...).
+std::unique_ptr<Lattice> make_lattice(int dim, int n, double m, const std::string& model,
+                                      const std::string& extra = "") {
+  const double w = n * 1e-3;
+  const std::string yaml = "ppm: 1\ndimension: " + std::to_string(dim) +
+                           "\ngeometry:\n  domain: {box: {min: " + vec(dim, 0.0) +
+                           ", max: " + vec(dim, w) +
+                           "}}\n  spacing: 0.001\n  horizon_ratio: " + std::to_string(m) + "\n" +
+                           extra + "materials:\n  rock:\n    model: " + model +
+                           "\n    bulk_modulus: 1.0e9\n    shear_modulus: 0.6e9\n" +
+                           (model == "correspondence_elastic" ? "    stabilization: 1.0\n" : "") +
+                           "    solid_density: 2000\n" + "time: {end: 1, step: 1}\n";
+  auto l = std::make_unique<Lattice>();
+  l->scene = ppm::io::parse_scene_text(yaml, "bench.yaml");
+  l->model = ppm::simulation::build_model(l->scene);
+  return l;
+}
+
+std::unique_ptr<ppm::physics::Mechanics> make_mechanics(const Lattice& l, int threads) {
+  ppm::physics::MechanicsMaterial mat;
+  mat.model = l.scene.materials[0].model;
+  ppm::physics::MechanicsOptions mo;
+  mo.horizon = l.model.horizon;
+  mo.family.horizon_ratio = l.scene.geometry.horizon_ratio;
+  mo.threads = threads;
+  return std::make_unique<ppm::physics::Mechanics>(l.model.points, l.model.family, std::vector{mat},
+                                                   l.model.points.region, mo);
+}
+
+std::vector<double> smooth_field(const Lattice& l) {
+  const auto& pts = l.model.points;
+  std::vector<double> u(pts.size() * pts.dim);
+  for (Index i = 0; i < pts.size(); ++i)
+    for (int c = 0; c < pts.dim; ++c)
+      u[i * pts.dim + c] = 1e-6 * std::sin(300.0 * pts.coords(i)[c] + c);
+  return u;
+}
+
+/// Operation counts of the dry small-strain correspondence residual per bond (one bond
+/// i -> j of f_int, mechanics.cpp): pass 1 (F_i) eta and the D x D update, pass 2 two
+/// force states (K^-1 xi, P a, F xi: three D x D mat-vecs, the stabilized state) and the
+/// accumulation. Bytes: the per-bond arrays streamed from memory (neighbors twice,
+/// reverse, xi of both directions, wk, omega twice, broken three times); the per-point
+/// arrays (u, F, P, K^-1) are reused from cache across a point's ~100 bonds.
+json kernel_counts(int dim, bool ordinary) {
+  const int d = dim;
+  double flops, bytes;
+  if (!ordinary) {
+    const double pass1 = 2 * d + 2 * d * d;
+    const double state = 3 * d * (2 * d - 1) + 5 * d + 2;
+    flops = pass1 + 2 * state + 7 * d;
+    bytes = 8 * 2 + 8 + 8 * d * 2 + 8 * d + 8 * 2 + 3;
+  } else {
+    // pass 1: eta, Y, |Y| (sqrt counted 1), e, n, theta and z sums; pass 2: two states
+    // (eta, Y, |Y|, e, t = 3 terms, T = t n) and the accumulation.
+    const double pass1 = 2 * d + 2 * d + 1 + (4 * d + 3) + 2 * d + 3 + 2 * d;
+    const double state = 2 * d + 2 * d + 1 + (4 * d + 3) + 8 + 2 * d;
+    flops = pass1 + 2 * state + 7 * d;
+    // neighbors x2, reverse, xi x2 (+ xi read in pass 1), len x3, omega x3, broken x3,
+    // written and re-read n (bn) and by, be.
+    bytes = 8 * 2 + 8 + 8 * d * 3 + 8 * 3 + 8 * 3 + 3 + 8 * d * 2 + 8 * 2 * 2;
+  }
+  return {{"flops_per_bond", flops}, {"bytes_per_bond", bytes}};
+}
+
+/// Residual evaluations at 1 and 2 threads for each model ("correspondence", "ordinary")
+/// on one lattice (built once).
+json residual(int dim, int n, const std::vector<std::string>& models) {
+  const auto t0 = Clock::now();
+  const auto l = make_lattice(dim, n, 3.05, "correspondence_elastic");
+  const double build_s = seconds_since(t0);
+  const auto u = smooth_field(*l);
+  std::vector<double> f(u.size());
+  const double bonds = static_cast<double>(l->model.family.num_bonds());
+  json runs = json::array();
+  for (const std::string& model : models) {
+    for (int threads : {1, 2}) {
+      ppm::physics::MechanicsMaterial mat;
+      if (model == "ordinary") {
+        ppm::material::OrdinaryElastic oe;
+        oe.moduli =
+            std::get<ppm::material::CorrespondenceElastic>(l->scene.materials[0].model).moduli;
+        mat.model = oe;
+      } else {
+        mat.model = l->scene.materials[0].model;
+      }
+      ppm::physics::MechanicsOptions mo;
+      mo.horizon = l->model.horizon;
+      mo.family.horizon_ratio = l->scene.geometry.horizon_ratio;
+      mo.threads = threads;
+      ppm::physics::Mechanics mech(l->model.points, l->model.family, std::vector{mat},
+                                   l->model.points.region, mo);
+      const double t = time_min([&] { mech.internal_force(u, {}, f); }, 10);
+      json r = {{"model", model}, {"threads", threads}, {"seconds", t}, {"bonds_per_s", bonds / t}};
+      r.update(kernel_counts(dim, model == "ordinary"));
+      runs.push_back(r);
+    }
+  }
+  return {{"dim", dim},
+          {"n", n},
+          {"points", l->model.points.size()},
+          {"bonds", bonds},
+          {"bonds_per_point", bonds / static_cast<double>(l->model.points.size())},
+          {"build_model_s", build_s},
+          {"runs", runs}};
+}
+
+json tangent(int dim, int n, int threads) {
+  const auto l = make_lattice(dim, n, 3.0, "correspondence_elastic");
+  const auto mech = make_mechanics(*l, threads);
+  const auto u = smooth_field(*l);
+  auto t0 = Clock::now();
+  ppm::linalg::CsrMatrix k = mech->tangent_pattern();
+  const double pattern_s = seconds_since(t0);
+  const double assemble_s = time_min([&] { mech->tangent(u, {}, k); }, 5);
+  // Clamp the x = 0 face so that K is SPD.
+  const int d = dim;
+  std::vector<std::uint8_t> fixed(k.rows, 0);
+  for (Index i = 0; i < l->model.points.size(); ++i)
+    if (l->model.points.lattice[i * d] == 0)
+      for (int c = 0; c < d; ++c) fixed[i * d + c] = 1;
+  double diag = 0.0;
+  for (Index r = 0; r < k.rows; ++r) diag += k.val[k.find(r, r)];
+  ppm::linalg::apply_dirichlet(k, fixed, diag / static_cast<double>(k.rows));
+  ppm::linalg::LinearSolverOptions o;
+  o.threads = threads;
+  auto solver = ppm::linalg::make_linear_solver(o);
+  solver->analyze(k);
+  solver->factorize(k);
+  std::vector<double> b(k.rows, 1.0), x(k.rows);
+  const double solve_s = time_min([&] { solver->solve(b, x); }, 10);
+  const auto& st = solver->stats();
+  return {{"dim", dim},
+          {"n", n},
+          {"points", l->model.points.size()},
+          {"threads", threads},
+          {"nnz", k.nnz()},
+          {"pattern_s", pattern_s},
+          {"assemble_s", assemble_s},
+          {"analyze_s", st.analyze_seconds},
+          {"factorize_s", st.factorize_seconds},
+          {"solve_s", solve_s}};
+}
+
+struct StepObserver : ppm::simulation::Observer {
+  std::vector<ppm::simulation::StepReport> reports;
+  void on_step(const ppm::simulation::StepReport& r, double) override { reports.push_back(r); }
+};
+
+json step(int n, int threads, int steps) {
+  // Clamped bottom, top pulled up linearly in time: a linear elastic quasi-static run
+  // with no breakage. Time per step after the first (which analyzes and factorizes).
+  const double w = n * 1e-3;
+  const std::string sets =
+      "  sets:\n    bottom: {box: {min: [-1, -1], max: [1, 0.0005]}}\n"
+      "    top: {box: {min: [-1, " +
+      std::to_string(w - 1.5e-3) + "], max: [1, 1]}}\n";
+  auto l = make_lattice(2, n, 3.0, "correspondence_elastic", sets);
+  std::string yaml = "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [" +
+                     std::to_string(w) + ", " + std::to_string(w) +
+                     "]}}\n  spacing: 0.001\n  horizon_ratio: 3.0\n" + sets +
+                     "materials:\n  rock:\n    model: correspondence_elastic\n"
+                     "    bulk_modulus: 1.0e9\n    shear_modulus: 0.6e9\n"
+                     "    stabilization: 1.0\n    solid_density: 2000\n"
+                     "physics: {inertia: false}\n"
+                     "boundary_conditions:\n  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                     "  - {set: top, displacement: {x: 0, y: \"1e-7*t\"}}\n"
+                     "time: {end: " +
+                     std::to_string(steps) +
+                     ", step: 1}\n"
+                     "solver: {newton: {rtol: 1.0e-8, max_iterations: 10}}\n";
+  l->scene = ppm::io::parse_scene_text(yaml, "step.yaml");
+  l->model = ppm::simulation::build_model(l->scene);
+  auto t0 = Clock::now();
+  ppm::simulation::Simulation sim(l->scene, l->model, threads);
+  const double setup_s = seconds_since(t0);
+  StepObserver obs;
+  ppm::simulation::RunOptions ro;
+  ro.threads = threads;
+  ro.observer = &obs;
+  t0 = Clock::now();
+  sim.run(ro);
+  const double run_s = seconds_since(t0);
+  double later = 0.0;
+  int newton = 0, fact = 0;
+  for (std::size_t s = 1; s < obs.reports.size(); ++s) {
+    later += obs.reports[s].wall_seconds;
+    newton += obs.reports[s].newton_iterations;
+    fact += obs.reports[s].factorizations;
+  }
+  const double ns = static_cast<double>(obs.reports.size()) - 1.0;
+  return {{"n", n},
+          {"points", l->model.points.size()},
+          {"threads", threads},
+          {"steps", obs.reports.size()},
+          {"setup_s", setup_s},
+          {"run_s", run_s},
+          {"first_step_s", obs.reports.empty() ? 0.0 : obs.reports[0].wall_seconds},
+          {"factorizations_first_step", obs.reports.empty() ? 0 : obs.reports[0].factorizations},
+          {"seconds_per_step", ns > 0 ? later / ns : 0.0},
+          {"newton_per_step", ns > 0 ? newton / ns : 0.0},
+          {"factorizations_later_steps", fact}};
+}
+
+// ------------------------------------------------------------------ 3D solver study
+
+json solver3d(int n, int threads, bool with_direct) {
+  auto l = make_lattice(3, n, 3.0, "correspondence_elastic");
+  auto& pts = l->model.points;
+  auto& fam = l->model.family;
+  // Pre-cut crack: bonds crossing z = (n/2 - 1/2) d with both ends at x < n d / 2.
+  const double d = 1e-3, zc = (n / 2 - 0.5) * d + pts.origin[2], xc = 0.5 * n * d + pts.origin[0];
+  fam.precut.assign(fam.num_bonds(), 0);
+  for (Index i = 0; i < pts.size(); ++i)
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const double* xi = pts.coords(i);
+      const double* xj = pts.coords(fam.neighbors[b]);
+      if ((xi[2] - zc) * (xj[2] - zc) < 0.0 && xi[0] < xc && xj[0] < xc) fam.precut[b] = 1;
+    }
+  const auto mech = make_mechanics(*l, threads);
+  const Index np = pts.size(), nd = np * 3;
+  std::int64_t zmin = pts.lattice[2], zmax = pts.lattice[2];
+  for (Index i = 0; i < np; ++i) {
+    zmin = std::min(zmin, pts.lattice[i * 3 + 2]);
+    zmax = std::max(zmax, pts.lattice[i * 3 + 2]);
+  }
+  std::vector<std::uint8_t> fixed(nd, 0);
+  std::vector<double> rhs(nd, 0.0);
+  for (Index i = 0; i < np; ++i) {
+    const auto z = pts.lattice[i * 3 + 2];
+    for (int c = 0; c < 3; ++c) {
+      if (z <= zmin + 1) fixed[i * 3 + c] = 1;
+      if (z == zmax) rhs[i * 3 + c] = c == 0 ? 1.0 : c == 2 ? 0.5 : 0.0;
+    }
+  }
+  json out = {{"n", n}, {"points", np}, {"dofs", nd}, {"threads", threads}};
+  const double rtol = 1e-8;
+  ppm::linalg::LinearSolverOptions o;
+  o.threads = threads;
+  o.rtol = rtol;
+  o.max_iterations = 20000;
+
+  // Bond-based preconditioner (delta stencil).
+  auto t0 = Clock::now();
+  ppm::linalg::CsrMatrix p = ppm::physics::bond_stiffness_pattern(pts, fam);
+  const double c = ppm::material::micromodulus(
+      std::get<ppm::material::CorrespondenceElastic>(l->scene.materials[0].model).moduli, 3,
+      l->model.horizon);
+  ppm::physics::bond_stiffness(pts, fam, {}, fam.precut, std::vector<double>(np, c), p, threads);
+  out["bond_stiffness_s"] = seconds_since(t0);
+  out["bond_stiffness_nnz"] = p.nnz();
+
+  // Matrix-free operator: K v = f_int(v) - f_int(0) (f_int is linear for small strain).
+  std::vector<double> zero(nd, 0.0), f0(nd), tmp(nd);
+  mech->internal_force(zero, {}, f0);
+  auto mf_apply = [&](std::span<const double> v, std::span<double> y) {
+    for (Index r = 0; r < nd; ++r) tmp[r] = fixed[r] ? 0.0 : v[r];
+    mech->internal_force(tmp, {}, y);
+    for (Index r = 0; r < nd; ++r) y[r] = fixed[r] ? v[r] : y[r] - f0[r];
+  };
+  {
+    // The eliminated P (same Dirichlet rows, unit diagonal there), factorized by CHOLMOD.
+    ppm::linalg::CsrMatrix pe = p;
+    ppm::linalg::apply_dirichlet(pe, fixed, 1.0);
+    auto chol = ppm::linalg::make_linear_solver(o);
+    t0 = Clock::now();
+    chol->factorize(pe);
+    const double pf = seconds_since(t0);
+    std::vector<double> x(nd);
+    t0 = Clock::now();
+    auto r = ppm::linalg::preconditioned_cg(
+        mf_apply, [&](std::span<const double> in, std::span<double> y) { chol->solve(in, y); }, rhs,
+        x, rtol, 5000, threads);
+    out["matrix_free_pcg_bond"] = {{"iterations", r.iterations},
+                                   {"converged", r.converged},
+                                   {"factorize_s", pf},
+                                   {"solve_s", seconds_since(t0)}};
+    t0 = Clock::now();
+    r = ppm::linalg::preconditioned_cg(mf_apply, {}, rhs, x, rtol, 5000, threads);
+    out["matrix_free_cg"] = {
+        {"iterations", r.iterations}, {"converged", r.converged}, {"solve_s", seconds_since(t0)}};
+  }
+
+  // Assembled 2 delta tangent.
+  t0 = Clock::now();
+  ppm::linalg::CsrMatrix k = mech->tangent_pattern();
+  mech->tangent(zero, {}, k);
+  out["tangent_assemble_s"] = seconds_since(t0);
+  out["tangent_nnz"] = k.nnz();
+  out["tangent_mib"] = static_cast<double>(k.nnz()) * 16.0 / 1048576.0;
+  ppm::linalg::apply_dirichlet(k, fixed, 1.0);
+  std::vector<double> x_ref(nd), x(nd);
+  auto run = [&](ppm::linalg::LinearSolver& s, const char* key) {
+    t0 = Clock::now();
+    s.analyze(k);
+    s.factorize(k);
+    const double f = seconds_since(t0);
+    t0 = Clock::now();
+    s.solve(rhs, x);
+    out[key] = {
+        {"iterations", s.stats().iterations}, {"setup_s", f}, {"solve_s", seconds_since(t0)}};
+  };
+  if (with_direct) {
+    auto chol = ppm::linalg::make_linear_solver(o);
+    run(*chol, "cholmod");
+    x_ref = x;
+  }
+  {
+    ppm::linalg::BondPreconditionedCg pcg(o);
+    t0 = Clock::now();
+    pcg.set_preconditioner_matrix(p);
+    run(pcg, "pcg_bond");
+    if (with_direct) {
+      double e = 0, r = 0;
+      for (Index i = 0; i < nd; ++i) {
+        e += (x[i] - x_ref[i]) * (x[i] - x_ref[i]);
+        r += x_ref[i] * x_ref[i];
+      }
+      out["pcg_bond"]["relative_error_vs_cholmod"] = std::sqrt(e / r);
+    }
+  }
+  {
+    auto oj = o;
+    oj.kind = ppm::linalg::LinearSolverKind::cg;
+    oj.preconditioner = ppm::linalg::Preconditioner::jacobi;
+    auto cg = ppm::linalg::make_linear_solver(oj);
+    run(*cg, "jacobi_cg");
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bench_perf machine|residual|tangent|step|solver3d ...\n");
+    return 2;
+  }
+  const std::string what = argv[1];
+  auto arg = [&](int i) { return std::atoi(argv[i]); };
+  json out;
+  if (what == "machine") {
+    out = {{"stream_triad_bytes_per_s_1t", stream_triad(1)},
+           {"stream_triad_bytes_per_s_2t", stream_triad(2)},
+           {"peak_flops_1t", peak_flops(1)},
+           {"peak_flops_2t", peak_flops(2)}};
+  } else if (what == "residual" && argc >= 4) {
+    std::vector<std::string> models;
+    for (int i = 4; i < argc; ++i) models.emplace_back(argv[i]);
+    if (models.empty()) models = {"correspondence"};
+    out = residual(arg(2), arg(3), models);
+  } else if (what == "tangent" && argc >= 5) {
+    out = tangent(arg(2), arg(3), arg(4));
+  } else if (what == "step" && argc >= 5) {
+    out = step(arg(2), arg(3), arg(4));
+  } else if (what == "solver3d" && argc >= 5) {
+    out = solver3d(arg(2), arg(3), arg(4) != 0);
+  } else {
+    std::fprintf(stderr, "bench_perf: bad arguments\n");
+    return 2;
+  }
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}

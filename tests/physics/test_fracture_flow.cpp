@@ -1,0 +1,648 @@
+// Fracture flow (paper (50)-(62), (85), (94), (100)-(102); design §6.2, §6.3): phi_cr(m)
+// and h_b of a straight lattice crack, fracture-point detection, the coupled bulk +
+// fracture tangent against central differences (leak-off in both directions, gravity,
+// unsaturated, new fracture points), pairwise cancellation and the water balance, the
+// cubic law of a pre-cut crack with a prescribed opening along a lattice axis and at 30
+// degrees, and the fracture water force in the mechanics kernel.
+#include <gtest/gtest.h>
+
+#include <Eigen/Sparse>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "discretization/crack.hpp"
+#include "discretization/family.hpp"
+#include "discretization/points.hpp"
+#include "linalg/csr_matrix.hpp"
+#include "material/elastic.hpp"
+#include "material/retention.hpp"
+#include "physics/flow.hpp"
+#include "physics/fracture_flow.hpp"
+#include "physics/mechanics.hpp"
+
+namespace {
+
+using ppm::Index;
+using ppm::discretization::Family;
+using ppm::discretization::FamilyOptions;
+using ppm::discretization::Points;
+using ppm::linalg::CsrMatrix;
+using ppm::material::Influence;
+using ppm::material::RetentionModel;
+using ppm::material::SaturatedRetention;
+using ppm::material::VanGenuchten;
+using ppm::physics::Flow;
+using ppm::physics::FlowMaterial;
+using ppm::physics::FlowOptions;
+using ppm::physics::FlowStep;
+using ppm::physics::FractureFlow;
+using ppm::physics::FractureFlowOptions;
+using ppm::physics::FractureStep;
+
+struct Scene {
+  Points points;
+  FamilyOptions family_options;
+  Family family;
+  double delta = 0.0;
+};
+
+Scene make_scene(int dim, std::array<int, 3> n, double d, double m) {
+  Scene s;
+  Points& p = s.points;
+  p.dim = dim;
+  p.spacing = d;
+  const int nz = dim == 3 ? n[2] : 1;
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const std::int64_t idx[3] = {i, j, k};
+        for (int a = 0; a < dim; ++a) {
+          p.lattice.push_back(idx[a]);
+          p.x.push_back(d * static_cast<double>(idx[a]));
+        }
+        p.volume.push_back(std::pow(d, dim));
+        p.region.push_back(0);
+      }
+  s.family_options.horizon_ratio = m;
+  s.family = ppm::discretization::build_families(p, s.family_options);
+  s.delta = m * d;
+  return s;
+}
+
+/// Cuts the bonds crossing a straight 2D line through c with direction t (long enough to
+/// leave the domain), or the plane z = z0 in 3D.
+void cut_line(Scene& s, std::array<double, 2> c, double angle, double half_length) {
+  const double tx = std::cos(angle), ty = std::sin(angle);
+  const auto crack = ppm::discretization::crack_from_polyline(
+      "c", {{c[0] - half_length * tx, c[1] - half_length * ty, 0.0},
+            {c[0] + half_length * tx, c[1] + half_length * ty, 0.0}});
+  ppm::discretization::cut_bonds(s.points, s.family_options, {crack}, s.family);
+}
+
+void cut_plane(Scene& s, double z0, double ext) {
+  const auto crack = ppm::discretization::crack_from_polygon(
+      "c", {{-ext, -ext, z0}, {ext, -ext, z0}, {ext, ext, z0}, {-ext, ext, z0}});
+  ppm::discretization::cut_bonds(s.points, s.family_options, {crack}, s.family);
+}
+
+FlowMaterial material(RetentionModel retention, double permeability) {
+  FlowMaterial m;
+  m.permeability = permeability;
+  m.porosity = 0.3;
+  m.retention = retention;
+  return m;
+}
+
+Flow make_flow(const Scene& s, const FlowMaterial& m, std::array<double, 3> g = {}) {
+  FlowOptions o;
+  o.horizon = s.delta;
+  o.family = s.family_options;
+  o.gravity = g;
+  return Flow(s.points, s.family, {m}, std::vector<std::int32_t>(s.points.size(), 0), o);
+}
+
+FractureFlow make_fracture(const Scene& s, const FlowMaterial& m, std::array<double, 3> g = {},
+                           FractureFlowOptions o = {}) {
+  o.horizon = s.delta;
+  o.family = s.family_options;
+  o.gravity = g;
+  return FractureFlow(s.points, s.family, {m}, std::vector<std::int32_t>(s.points.size(), 0), o);
+}
+
+std::vector<double> random_vector(std::size_t n, double lo, double hi, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> dist(lo, hi);
+  std::vector<double> v(n);
+  for (double& x : v) x = dist(gen);
+  return v;
+}
+
+std::string sci(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3e", v);
+  return buf;
+}
+
+std::vector<double> dense(const CsrMatrix& k) {
+  std::vector<double> d(k.rows * k.rows, 0.0);
+  for (Index r = 0; r < k.rows; ++r)
+    for (Index p = k.row_ptr[r]; p < k.row_ptr[r + 1]; ++p) d[r * k.rows + k.col[p]] = k.val[p];
+  return d;
+}
+
+/// Opening displacement: points on the positive side of the line through c with normal
+/// nrm move by +a/2 nrm, the others by -a/2 nrm.
+std::vector<double> opening(const Scene& s, std::array<double, 3> c, std::array<double, 3> nrm,
+                            double a) {
+  const int dim = s.points.dim;
+  const Index np = s.points.size();
+  std::vector<double> u(np * dim, 0.0);
+  for (Index i = 0; i < np; ++i) {
+    double side = 0.0;
+    for (int k = 0; k < dim; ++k) side += (s.points.x[i * dim + k] - c[k]) * nrm[k];
+    for (int k = 0; k < dim; ++k) u[i * dim + k] = (side > 0 ? 0.5 : -0.5) * a * nrm[k];
+  }
+  return u;
+}
+
+// ---------------------------------------------------------------------------------------
+// (1) phi_cr(m) and the first/second-row damage of design §6.2; h_b = 2d at m = 3.
+
+TEST(FractureSetUp, RowDamageAndThresholdMatchDesign) {
+  using ppm::physics::default_damage_threshold;
+  using ppm::physics::straight_crack_row_damage;
+  EXPECT_NEAR(straight_crack_row_damage(2, 3.0).first_row, 0.39, 0.01);
+  EXPECT_NEAR(straight_crack_row_damage(2, 4.0).first_row, 0.42, 0.01);
+  EXPECT_NEAR(straight_crack_row_damage(3, 3.05).first_row, 0.385, 0.01);
+  EXPECT_NEAR(straight_crack_row_damage(2, 3.0).second_row, 0.2, 0.02);
+  EXPECT_GT(straight_crack_row_damage(2, 5.0).second_row, 0.3);
+  const double two[] = {0.21, 0.30, 0.34, 0.38, 0.40};
+  for (int m = 2; m <= 6; ++m) {
+    const double v = default_damage_threshold(2, m);
+    EXPECT_NEAR(v, two[m - 2], 0.01) << "2D m = " << m;
+    RecordProperty("phi_cr_2d_m" + std::to_string(m), sci(v));
+  }
+  const double ms[] = {2.0, 3.05, 4.0}, three[] = {0.17, 0.28, 0.32};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(default_damage_threshold(3, ms[k]), three[k], 0.01) << "3D m = " << ms[k];
+  }
+  // m = 3 and 3.05 share the stencil (design §6.1).
+  EXPECT_EQ(default_damage_threshold(2, 3.0), default_damage_threshold(2, 3.05));
+  const double d = 0.01;
+  EXPECT_DOUBLE_EQ(ppm::physics::straight_crack_band_thickness(2, 3.0, Influence::constant,
+                                                               default_damage_threshold(2, 3.0), d),
+                   2.0 * d);
+  EXPECT_DOUBLE_EQ(ppm::physics::straight_crack_band_thickness(
+                       3, 3.05, Influence::constant, default_damage_threshold(3, 3.05), d),
+                   2.0 * d);
+  // The paper's 0.5 leaves a clean crack without fracture points (band floor d).
+  EXPECT_DOUBLE_EQ(ppm::physics::straight_crack_band_thickness(2, 3.0, Influence::constant, 0.5, d),
+                   d);
+}
+
+// ---------------------------------------------------------------------------------------
+// (2) No fracture point, no fracture unknown; the coupled system is the bulk one.
+
+TEST(FractureSetUp, IntactSceneHasNoFractureUnknowns) {
+  const Scene s = make_scene(2, {12, 10, 1}, 0.01, 3.0);
+  const Index np = s.points.size();
+  const FlowMaterial fm = material(SaturatedRetention{}, 1e-12);
+  Flow flow = make_flow(s, fm);
+  FractureFlow ff = make_fracture(s, fm);
+  EXPECT_EQ(ff.num_fracture_points(), 0);
+  EXPECT_EQ(ff.num_unknowns(), np);
+  // Random damage below phi_cr everywhere: still none.
+  std::vector<std::uint8_t> broken(s.family.num_bonds(), 0);
+  std::mt19937 gen(3);
+  for (Index b = 0; b < s.family.num_bonds(); ++b) {
+    if (b < s.family.reverse[b] && gen() % 20 == 0) broken[b] = broken[s.family.reverse[b]] = 1;
+  }
+  flow.update_bonds(broken);
+  EXPECT_TRUE(ff.update_bonds(broken).empty());
+  EXPECT_EQ(ff.num_fracture_points(), 0);
+  const std::vector<double> p = random_vector(np, 0.0, 1e5, 5), pn(np, 0.0);
+  const FlowStep step{1.0, pn};
+  std::vector<double> r1(np), r2(np);
+  flow.residual(p, step, r1);
+  ff.residual(flow, p, step, FractureStep{}, r2);
+  EXPECT_EQ(r1, r2);
+  EXPECT_EQ(ff.tangent_pattern(flow).nnz(), flow.tangent_pattern().nnz());
+}
+
+// ---------------------------------------------------------------------------------------
+// (3) A straight pre-cut crack between rows 5 and 6 makes exactly the two adjacent rows
+// fracture points (away from the left and right edges).
+
+TEST(FractureSetUp, StraightCrackBand) {
+  const double d = 0.01;
+  Scene s = make_scene(2, {24, 12, 1}, d, 3.0);
+  cut_line(s, {11.5 * d, 5.5 * d}, 0.0, 40.0 * d);
+  const FractureFlow ff = make_fracture(s, material(SaturatedRetention{}, 1e-12));
+  EXPECT_NEAR(ff.damage_threshold(), 0.30, 0.01);
+  EXPECT_DOUBLE_EQ(ff.band_thickness(), 2.0 * d);
+  const auto& idx = ff.fracture_index();
+  for (Index i = 0; i < s.points.size(); ++i) {
+    const auto row = s.points.lattice[i * 2 + 1], col = s.points.lattice[i * 2];
+    if (col < 3 || col > 20) continue;
+    EXPECT_EQ(idx[i] >= 0, row == 5 || row == 6) << "row " << row << " col " << col;
+  }
+  // Gamma_force: broken bonds between fracture points; Gamma_flow includes intact ones.
+  Index nflow = 0, nforce = 0;
+  for (Index b = 0; b < s.family.num_bonds(); ++b) {
+    nflow += ff.gamma_flow()[b];
+    nforce += ff.gamma_force()[b];
+    if (ff.gamma_force()[b]) {
+      EXPECT_TRUE(ff.gamma_flow()[b] && s.family.precut[b]);
+    }
+  }
+  EXPECT_GT(nforce, 0);
+  EXPECT_GT(nflow, nforce);
+}
+
+// ---------------------------------------------------------------------------------------
+// (4) Coupled tangent (87) against central differences: unsaturated van Genuchten bulk
+// and fracture, gravity, leak-off in both directions, varied apertures, new points.
+
+void check_tangent(int dim) {
+  const double d = 0.01;
+  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+  if (dim == 2) {
+    cut_line(s, {4.5 * d, 3.5 * d}, 0.3, 20.0 * d);
+  } else {
+    cut_plane(s, 2.5 * d, 1.0);
+  }
+  const Index np = s.points.size();
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  const FlowMaterial fm = material(vg, 1e-12);
+  const std::array<double, 3> g{0.0, dim == 2 ? -9.81 : 0.0, dim == 3 ? -9.81 : 0.0};
+  Flow flow = make_flow(s, fm, g);
+  FractureFlow ff = make_fracture(s, fm, g);
+  const Index pf = ff.num_fracture_points();
+  ASSERT_GT(pf, 3);
+  const Index nu = ff.num_unknowns();
+  const std::vector<double> u = random_vector(np * dim, -2e-4 * d, 2e-4 * d, 7);
+  std::vector<double> raw(pf), af(pf);
+  ff.aperture(u, raw);
+  const std::vector<double> scale = random_vector(pf, 0.005, 0.02, 9);
+  for (Index f = 0; f < pf; ++f) af[f] = ff.flow_aperture(scale[f] * d);
+  ff.set_aperture(af);
+  std::vector<double> x(nu);
+  const auto pw = random_vector(np, -8e4, -1e4, 11);
+  const auto dp = random_vector(pf, -5e3, 5e3, 13);
+  for (Index i = 0; i < np; ++i) x[i] = pw[i];
+  int up_bulk = 0, up_frac = 0;
+  for (Index f = 0; f < pf; ++f) {
+    const Index i = ff.fracture_points()[f];
+    x[np + f] = pw[i] + (std::abs(dp[f]) < 100.0 ? 500.0 : dp[f]);
+    (x[np + f] > x[i] ? up_frac : up_bulk) += 1;
+  }
+  EXPECT_GT(up_bulk, 0);
+  EXPECT_GT(up_frac, 0);
+  std::vector<double> pn(np), pfn(pf), an(pf);
+  for (Index i = 0; i < np; ++i) pn[i] = 0.9 * x[i];
+  for (Index f = 0; f < pf; ++f) {
+    pfn[f] = 0.95 * x[np + f];
+    an[f] = 0.8 * af[f];
+  }
+  std::vector<std::uint8_t> created(pf, 0);
+  for (Index f = 0; f < pf; f += 3) created[f] = 1;
+  const auto eps_n = random_vector(np, -1e-3, 1e-3, 17);
+  const auto vdot = random_vector(np, -1e-3, 1e-3, 19);
+  const auto fsrc = random_vector(pf, -1e-4, 1e-4, 23);
+  const FlowStep step{1.0, pn, eps_n, vdot};
+  const FractureStep fstep{pfn, an, created, fsrc};
+  CsrMatrix a = ff.tangent_pattern(flow);
+  ASSERT_EQ(a.rows, nu);
+  ff.tangent(flow, x, step, fstep, a);
+  const auto ad = dense(a);
+  std::vector<double> rp(nu), rm(nu);
+  const double h = 1e-3;
+  std::vector<double> fd(nu * nu);
+  for (Index c = 0; c < nu; ++c) {
+    const double v = x[c];
+    x[c] = v + h;
+    ff.residual(flow, x, step, fstep, rp);
+    x[c] = v - h;
+    ff.residual(flow, x, step, fstep, rm);
+    x[c] = v;
+    for (Index r = 0; r < nu; ++r) fd[r * nu + c] = (rp[r] - rm[r]) / (2.0 * h);
+  }
+  double err = 0.0;
+  for (Index r = 0; r < nu; ++r) {
+    double rowmax = 0.0, e = 0.0;
+    for (Index c = 0; c < nu; ++c) {
+      rowmax = std::max(rowmax, std::abs(ad[r * nu + c]));
+      e = std::max(e, std::abs(ad[r * nu + c] - fd[r * nu + c]));
+    }
+    ASSERT_GT(rowmax, 0.0) << "row " << r;
+    err = std::max(err, e / rowmax);
+  }
+  EXPECT_LT(err, 1e-6) << "dim " << dim;
+  ::testing::Test::RecordProperty("tangent_error_" + std::to_string(dim) + "d", sci(err));
+  // The leak-off coupling is present (the test has teeth): bulk-fracture entries nonzero.
+  const Index i0 = ff.fracture_points()[0];
+  EXPECT_NE(ad[i0 * nu + np], 0.0);
+  EXPECT_NE(ad[np * nu + i0], 0.0);
+}
+
+TEST(FractureTangent, MatchesCentralDifferences2D) {
+  check_tangent(2);
+}
+TEST(FractureTangent, MatchesCentralDifferences3D) {
+  check_tangent(3);
+}
+
+// ---------------------------------------------------------------------------------------
+// (5) Pairwise bulk, fracture and leak-off terms cancel in the global sum; the storage is
+// the exact difference of the water mass (bulk + fracture, creation transfer included).
+
+TEST(FractureConservation, PairwiseCancellationAndWaterBalance) {
+  const double d = 0.01;
+  Scene s = make_scene(2, {16, 12, 1}, d, 3.0);
+  cut_line(s, {7.5 * d, 5.5 * d}, 0.2, 30.0 * d);
+  const Index np = s.points.size();
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  const FlowMaterial fm = material(vg, 1e-12);
+  const std::array<double, 3> g{0.0, -9.81, 0.0};
+  Flow flow = make_flow(s, fm, g);
+  FractureFlow ff = make_fracture(s, fm, g);
+  const Index pf = ff.num_fracture_points(), nu = ff.num_unknowns();
+  ASSERT_GT(pf, 10);
+  std::vector<double> af(pf);
+  const auto sc = random_vector(pf, 0.005, 0.02, 3);
+  for (Index f = 0; f < pf; ++f) af[f] = sc[f] * d;
+  ff.set_aperture(af);
+  std::vector<double> x(nu);
+  const auto pw = random_vector(np, -6e4, -1e4, 5);
+  const auto dp = random_vector(pf, -4e3, 4e3, 7);
+  for (Index i = 0; i < np; ++i) x[i] = pw[i];
+  for (Index f = 0; f < pf; ++f) x[np + f] = pw[ff.fracture_points()[f]] + dp[f];
+  // Pairwise sums: bulk divergence, fracture divergence, leak-off.
+  std::vector<double> divb(np), divf(pf), leak(pf);
+  flow.divergence(std::span<const double>(x).subspan(0, np), divb);
+  ff.fracture_divergence(std::span<const double>(x).subspan(np), divf);
+  ff.leak_off(x, leak);
+  double sb = 0, ab = 0, sf = 0, asf = 0, al = 0;
+  for (Index i = 0; i < np; ++i) {
+    sb += s.points.volume[i] * divb[i];
+    ab += std::abs(s.points.volume[i] * divb[i]);
+  }
+  for (Index f = 0; f < pf; ++f) {
+    sf += divf[f];
+    asf += std::abs(divf[f]);
+    al += std::abs(leak[f]);
+  }
+  ASSERT_GT(asf, 0.0);
+  ASSERT_GT(al, 0.0);
+  EXPECT_LE(std::abs(sb), 1e-12 * ab);
+  EXPECT_LE(std::abs(sf), 1e-12 * asf);
+  RecordProperty("fracture_divergence_sum_rel", sci(std::abs(sf) / asf));
+  // Steady storage (p = p_n, a = a_n, no source, no creation): the global residual is the
+  // sum of the pairwise terms and the +-leak-off, i.e. zero to round-off.
+  const std::vector<double> pn(x.begin(), x.begin() + np), pfn(x.begin() + np, x.end());
+  std::vector<double> r(nu);
+  ff.residual(flow, x, FlowStep{1.0, pn}, FractureStep{pfn, af}, r);
+  double tot = 0.0, mag = 0.0;
+  for (const double v : r) {
+    tot += v;
+    mag += std::abs(v);
+  }
+  EXPECT_LE(std::abs(tot), 1e-12 * (mag + ab + asf + al));
+  RecordProperty("global_sum_rel", sci(std::abs(tot) / (mag + ab + asf + al)));
+  // Water balance: rho_w sum R = M(x) - M_n - dt rho_w sum sources, beta3 = 1 storage.
+  std::vector<double> pn2(np), pfn2(pf), an(pf);
+  for (Index i = 0; i < np; ++i) pn2[i] = x[i] * 1.05;
+  for (Index f = 0; f < pf; ++f) {
+    pfn2[f] = x[np + f] * 0.97;
+    an[f] = af[f] * 0.9;
+  }
+  std::vector<std::uint8_t> created(pf, 0);
+  for (Index f = 1; f < pf; f += 4) {
+    created[f] = 1;
+    an[f] = af[f];
+    pfn2[f] = pn2[ff.fracture_points()[f]];
+  }
+  const double dt = 10.0;
+  ff.residual(flow, x, FlowStep{dt, pn2}, FractureStep{pfn2, an, created}, r);
+  double sum_r = 0.0;
+  for (const double v : r) sum_r += v;
+  const double m_new = ff.water_mass(flow, x, {});
+  ff.set_aperture(an);
+  std::vector<double> old_frac(pfn2);
+  double m_old_frac = 0.0;
+  for (Index f = 0; f < pf; ++f) {
+    if (created[f]) continue;
+    const auto rs = ppm::material::evaluate(vg, pfn2[f]);
+    m_old_frac += 1000.0 * (an[f] / ff.band_thickness()) * rs.saturation * (1.0 + pfn2[f] / 2.2e9) *
+                  s.points.volume[ff.fracture_points()[f]];
+  }
+  const double m_old = flow.water_mass(pn2, {}) + m_old_frac;
+  const double lhs = 1000.0 * sum_r, rhs = m_new - m_old;
+  EXPECT_NEAR(lhs, rhs, 1e-12 * m_new);
+  EXPECT_GT(std::abs(rhs), 1e-6 * m_new);
+  RecordProperty("balance_error_rel", sci(std::abs(lhs - rhs) / m_new));
+}
+
+// ---------------------------------------------------------------------------------------
+// (6) Cubic law: a pre-cut crack across the domain with a prescribed opening a, fracture
+// pressures fixed at its two ends, carries Q = a^3/(12 mu) |dp/ds| per unit width (2D:
+// per unit thickness), the slope measured in the middle third, Q the net outflow of the
+// inlet points. Bulk impermeable (no leak-off).
+
+double cubic_law_ratio(double angle, std::array<int, 3> n, double* slope_out = nullptr,
+                       FractureFlowOptions fo = {}) {
+  const double d = 1e-3, a = 1e-4, mu = 1e-3;
+  Scene s = make_scene(2, n, d, 3.0);
+  const std::array<double, 2> c{0.5 * (n[0] - 1) * d + 0.013 * d, 0.5 * (n[1] - 1) * d + 0.021 * d};
+  cut_line(s, c, angle, 4.0 * n[0] * d);
+  const Index np = s.points.size();
+  const FlowMaterial fm = material(SaturatedRetention{}, 0.0);
+  Flow flow = make_flow(s, fm);
+  FractureFlow ff = make_fracture(s, fm, {}, fo);
+  const Index pf = ff.num_fracture_points(), nu = ff.num_unknowns();
+  const std::array<double, 3> t{std::cos(angle), std::sin(angle), 0.0};
+  const std::array<double, 3> nrm{-t[1], t[0], 0.0};
+  const auto u = opening(s, {c[0], c[1], 0.0}, nrm, a);
+  std::vector<double> raw(pf), af(pf);
+  ff.aperture(u, raw);
+  for (Index f = 0; f < pf; ++f) af[f] = ff.flow_aperture(raw[f]);
+  ff.set_aperture(af);
+  // Along-crack coordinate of each fracture point.
+  std::vector<double> sc(pf);
+  double smin = 1e300, smax = -1e300;
+  for (Index f = 0; f < pf; ++f) {
+    const Index i = ff.fracture_points()[f];
+    sc[f] = (s.points.x[2 * i] - c[0]) * t[0] + (s.points.x[2 * i + 1] - c[1]) * t[1];
+    smin = std::min(smin, sc[f]);
+    smax = std::max(smax, sc[f]);
+  }
+  const double p_in = 1.0e4, zone = 4.0 * d;
+  std::vector<std::uint8_t> fixed(nu, 0);
+  std::vector<double> x(nu, 0.0);
+  std::vector<Index> inlet;
+  for (Index f = 0; f < pf; ++f) {
+    if (sc[f] < smin + zone) {
+      fixed[np + f] = 1;
+      x[np + f] = p_in;
+      inlet.push_back(f);
+    } else if (sc[f] > smax - zone) {
+      fixed[np + f] = 1;
+    }
+  }
+  for (Index i = 0; i < np; ++i) fixed[i] = 1;  // bulk rows are decoupled (k = 0)
+  const std::vector<double> pn(np, 0.0), pfn(x.begin() + np, x.end());
+  const FlowStep step{1.0, pn};
+  const FractureStep fstep{pfn, af};
+  CsrMatrix k = ff.tangent_pattern(flow);
+  std::vector<double> r(nu);
+  // Linear (saturated) problem: one Newton step from x solves it.
+  ff.residual(flow, x, step, fstep, r);
+  ff.tangent(flow, x, step, fstep, k);
+  for (Index q = 0; q < nu; ++q)
+    if (fixed[q]) r[q] = 0.0;
+  ppm::linalg::apply_dirichlet(k, fixed, 1.0);
+  Eigen::SparseMatrix<double> sm(nu, nu);
+  std::vector<Eigen::Triplet<double>> tri;
+  for (Index row = 0; row < nu; ++row)
+    for (Index p = k.row_ptr[row]; p < k.row_ptr[row + 1]; ++p)
+      tri.emplace_back(row, k.col[p], k.val[p]);
+  sm.setFromTriplets(tri.begin(), tri.end());
+  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(sm);
+  Eigen::VectorXd rhs(nu);
+  for (Index q = 0; q < nu; ++q) rhs[q] = -r[q];
+  const Eigen::VectorXd dx = lu.solve(rhs);
+  for (Index q = 0; q < nu; ++q) x[q] += dx[q];
+  ff.residual(flow, x, step, fstep, r);
+  double res = 0.0;
+  for (Index q = 0; q < nu; ++q)
+    if (!fixed[q]) res = std::max(res, std::abs(r[q]));
+  EXPECT_LT(res, 1e-9 * p_in * 1e-3);
+  // Slope in the middle third (least squares over the fracture points there).
+  double s0 = 0, s1 = 0, s2 = 0, y0 = 0, y1 = 0;
+  for (Index f = 0; f < pf; ++f) {
+    const double lo = smin + (smax - smin) / 3.0, hi = smax - (smax - smin) / 3.0;
+    if (sc[f] < lo || sc[f] > hi) continue;
+    s0 += 1;
+    s1 += sc[f];
+    s2 += sc[f] * sc[f];
+    y0 += x[np + f];
+    y1 += sc[f] * x[np + f];
+  }
+  const double slope = (s0 * y1 - s1 * y0) / (s0 * s2 - s1 * s1);
+  if (slope_out) *slope_out = slope;
+  std::vector<double> divf(pf);
+  ff.fracture_divergence(std::span<const double>(x).subspan(np), divf);
+  double q = 0.0;
+  for (const Index f : inlet) q += divf[f];
+  return q / (a * a * a / (12.0 * mu) * std::abs(slope));
+}
+
+TEST(FractureCubicLaw, AlongLatticeAxis) {
+  double slope = 0.0;
+  const double ratio = cubic_law_ratio(0.0, {48, 12, 1}, &slope);
+  EXPECT_LT(slope, 0.0);
+  EXPECT_NEAR(ratio, 1.0, 0.10);
+  RecordProperty("ratio_axis", sci(ratio));
+  // The paper's literal scale gives each of the h_b/d rows the whole cubic-law
+  // permeability: h_b/a = 20 times the cubic law here.
+  FractureFlowOptions paper;
+  paper.scale = ppm::physics::FractureScale::paper;
+  const double literal = cubic_law_ratio(0.0, {48, 12, 1}, nullptr, paper);
+  EXPECT_NEAR(literal, 20.0, 2.0);
+  RecordProperty("ratio_axis_paper_scale", sci(literal));
+}
+
+TEST(FractureCubicLaw, At30Degrees) {
+  const double ratio = cubic_law_ratio(std::numbers::pi / 6.0, {48, 34, 1});
+  EXPECT_NEAR(ratio, 1.0, 0.30);
+  RecordProperty("ratio_30deg", sci(ratio));
+}
+
+TEST(FractureCubicLaw, ApertureOfUniformOpening) {
+  const double d = 1e-3, a = 3e-5;
+  Scene s = make_scene(2, {20, 12, 1}, d, 3.0);
+  cut_line(s, {9.5 * d, 5.5 * d}, 0.0, 50.0 * d);
+  FractureFlow ff = make_fracture(s, material(SaturatedRetention{}, 0.0));
+  const auto u = opening(s, {9.5 * d, 5.5 * d, 0.0}, {0.0, 1.0, 0.0}, a);
+  std::vector<double> raw(ff.num_fracture_points());
+  ff.aperture(u, raw);
+  // Points with a full family along the crack (columns 3..16): exactly a. The edge points
+  // estimate a tilted normal from their one-sided broken bonds (within 10 %).
+  for (Index f = 0; f < ff.num_fracture_points(); ++f) {
+    const auto col = s.points.lattice[2 * ff.fracture_points()[f]];
+    EXPECT_NEAR(raw[f], a, (col >= 3 && col <= 16 ? 1e-12 : 0.1) * a) << "column " << col;
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// (7) Fracture water force (94) in the mechanics kernel: unflagged bonds unchanged
+// bitwise; S_f p_f = S_r p_w on flagged bonds gives the bulk force bitwise; otherwise the
+// force changes only next to flagged bonds, the global sum stays zero, and the undrained-
+// coupling tangent (which skips flagged bonds) matches central differences.
+
+TEST(FractureWaterForce, MechanicsKernel) {
+  const int dim = 2;
+  const double d = 0.01;
+  Scene s = make_scene(2, {12, 10, 1}, d, 3.0);
+  cut_line(s, {5.5 * d, 4.5 * d}, 0.0, 30.0 * d);
+  const Index np = s.points.size(), nd = np * dim;
+  const FlowMaterial fm = material(SaturatedRetention{}, 1e-12);
+  const FractureFlow ff = make_fracture(s, fm);
+  ppm::material::CorrespondenceElastic ce;
+  ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+  ppm::physics::MechanicsOptions mo;
+  mo.horizon = s.delta;
+  mo.family = s.family_options;
+  ppm::physics::Mechanics mech(s.points, s.family, {{ce, {}}}, std::vector<std::int32_t>(np, 0),
+                               mo);
+  const auto sp = random_vector(np, -3e4, -1e4, 31);
+  const auto u = random_vector(nd, -1e-4 * d, 1e-4 * d, 37);
+  std::vector<double> f0(nd), f1(nd), f2(nd);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f0);
+  const std::vector<std::uint8_t> none(s.family.num_bonds(), 0);
+  const std::vector<double> other = random_vector(np, -5e3, 0.0, 41);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, none, other}, f1);
+  EXPECT_EQ(f0, f1);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), sp}, f1);
+  EXPECT_EQ(f0, f1);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), other}, f2);
+  double sum[2] = {0, 0}, mag = 0, changed = 0;
+  for (Index i = 0; i < np; ++i) {
+    bool near = false;
+    for (Index b = s.family.begin(i); b < s.family.end(i); ++b) {
+      near = near || ff.gamma_force()[b];
+    }
+    for (int c = 0; c < dim; ++c) {
+      const double df = f2[i * dim + c] - f0[i * dim + c];
+      sum[c] += df;
+      mag += std::abs(df);
+      if (!near) {
+        EXPECT_EQ(df, 0.0);
+      }
+      changed = std::max(changed, std::abs(df));
+    }
+  }
+  EXPECT_GT(changed, 0.0);
+  EXPECT_LE(std::abs(sum[0]) + std::abs(sum[1]), 1e-12 * mag);
+  // Undrained coupling with flagged bonds: sp(eps_v(u)) = sp0 + slope eps_v.
+  const auto slope = random_vector(np, 1e5, 3e5, 43);
+  std::vector<double> fgrad(np * 4), eps(np), spu(np);
+  auto load_at = [&](const std::vector<double>& uu) {
+    mech.deformation_gradient(uu, fgrad);
+    for (Index i = 0; i < np; ++i) {
+      eps[i] = fgrad[i * 4] + fgrad[i * 4 + 3] - 2.0;
+      spu[i] = sp[i] + slope[i] * eps[i];
+    }
+  };
+  std::vector<double> uu = u;
+  load_at(uu);
+  const std::vector<double> sp_at = spu;
+  CsrMatrix k = mech.tangent_pattern();
+  mech.tangent(uu, ppm::physics::WaterLoad{sp_at, slope, ff.gamma_force(), other}, k);
+  const auto kd = dense(k);
+  double err = 0.0, kmax = 0.0;
+  for (const double v : kd) kmax = std::max(kmax, std::abs(v));
+  const double h = 1e-7 * d;
+  std::vector<double> fp(nd), fmn(nd);
+  for (Index c = 0; c < nd; ++c) {
+    const double v = uu[c];
+    uu[c] = v + h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, ff.gamma_force(), other}, fp);
+    uu[c] = v - h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, ff.gamma_force(), other}, fmn);
+    uu[c] = v;
+    for (Index r = 0; r < nd; ++r)
+      err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
+  }
+  EXPECT_LT(err / kmax, 1e-6);
+  RecordProperty("coupling_tangent_error", sci(err / kmax));
+}
+
+}  // namespace
