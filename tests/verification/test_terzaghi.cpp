@@ -26,6 +26,8 @@ struct Column {
   /// Drained boundary at the centre of the first Dirichlet row (3 drained rows on top).
   double h() const { return (rows - 3 + 0.5) * d; }
   double flow_stabilization = 1.0;  // G_s of the flow state
+  /// Coupling strength tau = b^2 M / K_dr with b = 1, M = K_w / phi, K_dr = K_v.
+  double tau() const { return M() / Kv(); }
   std::string split = "fixed_stress";
 };
 
@@ -151,6 +153,51 @@ TEST(Terzaghi, PaperUndrainedSplitLateProfileAndWaterBalance) {
   EXPECT_LT(errors[1], 0.07);  // T_v = 0.2 (measured 6.0 %)
   EXPECT_GT(errors[0], 0.05);  // the documented early-time lag (measured 12.3 %)
   EXPECT_LT(balance, 1e-8);
+}
+
+// Design §6.3: the drained split is stable only for tau = b^2 M / K_dr < 1; the undrained
+// and fixed-stress splits are stable on both sides. A 40-row column, 40 steps of
+// 0.02 t_c. Measured: undrained and fixed-stress stay within [0, p0] for tau = 0.5 and 4;
+// drained peaks at 1.39 p0 at tau = 0.5 (its first step loads the water with tau q, then it
+// decays) and diverges at tau = 4.
+double worst_pressure_ratio(Column col, int steps) {
+  col.rows = 40;
+  const double tc = col.h() * col.h() / col.c, dt = 0.02 * tc;
+  const auto scene = io::parse_scene_text(scene_text(col, dt, steps * dt), "split.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  double worst = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    std::string why;
+    if (!sim.advance(dt, &why)) return 1e300;
+    for (double p : sim.pressure()) {
+      if (!std::isfinite(p)) return 1e300;
+      worst = std::max(worst, std::max(p / col.p0() - 1.0, -p / col.p0()));
+    }
+    if (worst > 1e3) break;
+  }
+  return worst;
+}
+
+TEST(Splits, DrainedSplitIsStableOnlyBelowCouplingStrengthOne) {
+  for (double tau : {0.5, 4.0}) {
+    for (const char* split : {"drained", "undrained", "fixed_stress"}) {
+      Column col;
+      col.Kw = tau * col.phi * col.Kv();  // M / K_v = tau
+      col.split = split;
+      col.c = 1.0;
+      ASSERT_NEAR(col.tau(), tau, 1e-12);
+      const double w = worst_pressure_ratio(col, 40);
+      std::cout << split << " split, tau = " << tau << ": worst excursion beyond [0, p0] = "
+                << w << " p0\n";
+      if (std::string(split) != "drained")
+        EXPECT_LT(w, 0.05);
+      else if (tau < 1.0)
+        EXPECT_LT(w, 0.6);  // bounded; the first drained step puts tau q > p0 on the water
+      else
+        EXPECT_GT(w, 10.0);
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,263 @@
+// Fracture flow wired into the time loop (issue 4, item 4; design §6.2, §6.3): fracture
+// unknowns appear with fracture points, the water balance (bulk + fracture) of every step
+// closes to the Newton tolerance, a fracture-pressure condition on a pre-cut crack drives
+// water along it, and a run with fracture points restarts bitwise.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "io/results_file.hpp"
+#include "io/scene.hpp"
+#include "scene_util.hpp"
+#include "simulation/model_builder.hpp"
+#include "simulation/simulation.hpp"
+
+namespace ppm::simulation {
+namespace {
+
+/// Unsaturated porous rock (van Genuchten, suction 20 kPa, zero total stress).
+std::string porous_material(double gc, const std::string& fracture_extra = "") {
+  return "    model: correspondence_elastic\n    bulk_modulus: 1.0e9\n    shear_modulus: 0.6e9\n"
+         "    solid_density: 2000\n    porosity: 0.25\n"
+         "    fracture: {energy_release_rate: " +
+         std::to_string(gc) + fracture_extra +
+         "}\n"
+         "    fluid: {density: 1000, viscosity: 1.0e-3, permeability: 1.0e-14, bulk_modulus: "
+         "2.2e9, retention: {model: van_genuchten, n: 1.8, air_entry: 5.0e4}}\n";
+}
+
+/// A 30 x 30 mm plate with an edge pre-crack at mid-height, pulled apart at the top.
+/// `fracture_extra` adds keys to the fracture block (damage_threshold 0.45: above the
+/// pre-cut rows' damage, so there is no fracture point until the crack grows).
+std::string growth_scene(int checkpoint_every, const std::string& fracture_extra,
+                         const std::string& split = "undrained") {
+  return test::plate_scene(
+      0.03, 0.03, 0.001, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
+      porous_material(2.0, fracture_extra),
+      "physics: {fluid: unsaturated, fracture_flow: true, split: " + split +
+          "}\n"
+          "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+          "boundary_conditions:\n"
+          "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+          "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n"
+          "time: {end: 12, step: 1}\n"
+          "output: {every: 3, fields: [displacement, pressure, damage, fracture_pressure, "
+          "aperture], "
+          "checkpoint_every: " +
+          std::to_string(checkpoint_every) + ", checkpoint_minutes: 0}\n");
+}
+
+TEST(FractureFlowRun, UnknownsAppearWithFracturePointsAndWaterBalanceCloses) {
+  const auto scene = io::parse_scene_text(growth_scene(0, ", damage_threshold: 0.45"), "g.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  // The pre-cut rows' damage (0.39-0.41 at m = 3) stays below phi_cr = 0.45.
+  EXPECT_EQ(sim.layout().fracture_pressure_unknowns, 0);
+  EXPECT_EQ(sim.fracture_pressure_unknowns(), 0);
+  EXPECT_EQ(sim.layout().pressure_unknowns, model.points.size());
+  Index first = -1, previous = 0;
+  double worst = 0.0;
+  for (int k = 1; k <= 12; ++k) {
+    std::string why;
+    ASSERT_TRUE(sim.advance(1.0, &why)) << why;
+    const Index nf = sim.fracture_pressure_unknowns();
+    EXPECT_GE(nf, previous) << "fracture points are irreversible";
+    EXPECT_EQ(sim.layout().fracture_pressure_unknowns, nf);
+    if (nf > 0 && first < 0) first = k;
+    previous = nf;
+    worst = std::max(worst, std::abs(sim.water_balance_error()));
+    // Bulk + fracture water balance of every step, within the Newton tolerance.
+    EXPECT_LE(std::abs(sim.water_balance_error()), 1e-8) << "step " << k;
+    const auto pf = sim.fracture_pressure();
+    const auto af = sim.aperture();
+    Index counted = 0;
+    for (std::size_t i = 0; i < pf.size(); ++i) {
+      if (std::isnan(pf[i])) continue;
+      ++counted;
+      EXPECT_GT(pf[i], -1.0e5) << "point " << i;  // suction 20 kPa, nothing drives it far
+      EXPECT_LT(pf[i], 1.0e5) << "point " << i;
+      EXPECT_GT(af[i], 0.0) << "point " << i;
+    }
+    EXPECT_EQ(counted, nf);
+  }
+  EXPECT_GE(first, 2) << "no fracture point before bonds break";
+  EXPECT_GT(previous, 10) << "the growing crack makes fracture points";
+  std::cout << "first fracture points at step " << first << ", P_f at the end " << previous
+            << ", worst relative water balance error " << worst << "\n";
+}
+
+TEST(FractureFlowRun, FixedStressSplitWithFracturePoints) {
+  const auto scene =
+      io::parse_scene_text(growth_scene(0, ", damage_threshold: 0.45", "fixed_stress"), "fs.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  double worst = 0.0;
+  for (int k = 1; k <= 9; ++k) {
+    std::string why;
+    ASSERT_TRUE(sim.advance(1.0, &why)) << why;
+    EXPECT_LE(std::abs(sim.water_balance_error()), 1e-8) << "step " << k;
+    worst = std::max(worst, std::abs(sim.water_balance_error()));
+  }
+  EXPECT_GT(sim.fracture_pressure_unknowns(), 0);
+  std::cout << "fixed_stress: P_f after 9 steps " << sim.fracture_pressure_unknowns()
+            << ", worst relative water balance error " << worst << "\n";
+}
+
+/// A pre-cut crack held open (top displaced 10 um at once, G_c high: nothing breaks);
+/// optionally a fracture pressure of 0 Pa (suction relieved) at the crack mouth x < 2.5 mm.
+/// Newton rtol 1e-9: the inflow at the mouth makes the first residual large, and the
+/// balance error is bounded by the Newton tolerance times it (1e-7 at the default 1e-6).
+std::string mouth_scene(bool with_bc) {
+  return test::plate_scene(
+      0.03, 0.03, 0.001,
+      "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.012, 0.015]]}\n",
+      porous_material(1.0e4),
+      "physics: {fluid: unsaturated, fracture_flow: true}\n"
+      "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+      "boundary_conditions:\n"
+      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+      "  - {set: top, displacement: {x: 0, y: 1.0e-5}}\n" +
+          std::string(with_bc ? "  - {set: mouth, fracture_pressure: 0}\n" : "") +
+          "time: {end: 5, step: 1}\nsolver: {newton: {rtol: 1.0e-9}}\n"
+          "output: {fields: [pressure, fracture_pressure, aperture]}\n");
+}
+
+TEST(FractureFlowRun, FracturePressureConditionOnAPreCutCrackRaisesThePressureAlongIt) {
+  auto with_mouth = [](const std::string& text) {
+    const std::string key = "  sets:\n";
+    std::string t = text;
+    t.insert(t.find(key) + key.size(),
+             "    mouth: {box: {min: [-1, 0.0125], max: [0.0025, 0.0175]}}\n");
+    return t;
+  };
+  const auto scene_bc = io::parse_scene_text(with_mouth(mouth_scene(true)), "bc.yaml");
+  const auto scene_no = io::parse_scene_text(with_mouth(mouth_scene(false)), "no.yaml");
+  const auto model = build_model(scene_bc);
+  Simulation a(scene_bc, model), b(scene_no, model);
+  const Index nf = a.fracture_pressure_unknowns();
+  ASSERT_GT(nf, 20) << "the pre-cut crack's rows are fracture points from the start";
+  EXPECT_EQ(b.fracture_pressure_unknowns(), nf);
+  double worst = 0.0;
+  for (int k = 1; k <= 5; ++k) {
+    std::string why;
+    ASSERT_TRUE(a.advance(1.0, &why)) << why;
+    ASSERT_TRUE(b.advance(1.0, &why)) << why;
+    EXPECT_LE(std::abs(a.water_balance_error()), 1e-8) << "step " << k;
+    EXPECT_LE(std::abs(b.water_balance_error()), 1e-8) << "step " << k;
+    worst = std::max({worst, std::abs(a.water_balance_error()), std::abs(b.water_balance_error())});
+  }
+  EXPECT_EQ(a.fracture_pressure_unknowns(), nf);
+  const auto pa = a.fracture_pressure(), pb = b.fracture_pressure(), ap = a.aperture();
+  double rise_near = 0.0, rise_far = 0.0, open = 0.0;
+  Index at_bc = 0, near = 0, far = 0;
+  for (Index i = 0; i < model.points.size(); ++i) {
+    if (std::isnan(pa[i])) continue;
+    const double xi = model.points.coords(i)[0];
+    if (xi < 0.0025) {
+      EXPECT_DOUBLE_EQ(pa[i], 0.0) << "Dirichlet fracture pressure at point " << i;
+      ++at_bc;
+    } else if (xi < 0.006) {
+      EXPECT_GT(pa[i], pb[i]) << "point " << i << " at x = " << xi;
+      rise_near += pa[i] - pb[i];
+      ++near;
+    } else if (xi < 0.01) {
+      EXPECT_GE(pa[i], pb[i]) << "point " << i << " at x = " << xi;
+      rise_far += pa[i] - pb[i];
+      ++far;
+    }
+    if (xi < 0.005) open = std::max(open, ap[i]);
+  }
+  ASSERT_GT(at_bc, 0);
+  ASSERT_GT(near, 0);
+  ASSERT_GT(far, 0);
+  rise_near /= static_cast<double>(near);
+  rise_far /= static_cast<double>(far);
+  // Water enters at the mouth: the rise falls off along the crack.
+  EXPECT_GT(rise_near, 100.0);
+  EXPECT_GT(rise_near, rise_far);
+  EXPECT_GT(open, 1e-6) << "the crack is held open";
+  std::cout << "mean fracture-pressure rise 2.5-6 mm from the mouth " << rise_near
+            << " Pa, 6-10 mm " << rise_far << " Pa; aperture near the mouth " << open << " m; P_f "
+            << nf << "; worst relative water balance error " << worst << "\n";
+}
+
+bool bitwise_equal(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+}
+
+class StopAt final : public Observer {
+ public:
+  StopAt(Index step, std::atomic<bool>& flag) : step_(step), flag_(flag) {}
+  void on_step(const StepReport& r, double) override {
+    if (r.step == step_) flag_.store(true);
+  }
+
+ private:
+  Index step_;
+  std::atomic<bool>& flag_;
+};
+
+TEST(FractureFlowRun, RestartWithFracturePointsIsBitwise) {
+  const std::string dir = std::string(PPM_BINARY_DIR) + "/tests/simulation";
+  const std::string full = dir + "/ff_restart_full.h5", part = dir + "/ff_restart_part.h5";
+  // Checkpoints at steps 4 and 8; interrupted at 9, after fracture points appeared (step 7).
+  const auto scene =
+      io::parse_scene_text(growth_scene(4, ", damage_threshold: 0.45"), "restart.yaml");
+  const auto model = build_model(scene);
+  {
+    Simulation sim(scene, model);
+    RunOptions ro;
+    ro.output_path = full;
+    sim.run(ro);
+    ASSERT_GT(sim.fracture_pressure_unknowns(), 10);
+  }
+  {
+    Simulation sim(scene, model);
+    std::atomic<bool> stop{false};
+    StopAt observer(9, stop);
+    RunOptions ro;
+    ro.output_path = part;
+    ro.stop = &stop;
+    ro.observer = &observer;
+    EXPECT_THROW(sim.run(ro), Interrupted);
+    ASSERT_GT(sim.fracture_pressure_unknowns(), 0) << "the checkpoint must hold fracture points";
+  }
+  {
+    io::ResultsReader r(part);
+    const auto cp = r.checkpoint();
+    ASSERT_GT(cp.reals.at("fracture_points").size(), 0u);
+    EXPECT_EQ(cp.reals.at("p_f").size(), cp.reals.at("fracture_points").size());
+  }
+  {
+    Simulation sim(scene, model);
+    RunOptions ro;
+    ro.output_path = part;
+    ro.restart = true;
+    sim.run(ro);
+  }
+  io::ResultsReader a(full), b(part);
+  ASSERT_EQ(a.steps(), b.steps());
+  for (Index k : a.steps()) {
+    const auto sa = a.read_step(k), sb = b.read_step(k);
+    EXPECT_EQ(sa.broken, sb.broken) << "step " << k;
+    ASSERT_EQ(sa.fields.size(), sb.fields.size());
+    for (const auto& [name, f] : sa.fields)
+      EXPECT_TRUE(bitwise_equal(f.values, sb.fields.at(name).values)) << name << " at step " << k;
+  }
+  const auto last = a.read_step(a.steps().back());
+  Index finite = 0;
+  for (double v : last.fields.at("fracture_pressure").values) finite += std::isnan(v) ? 0 : 1;
+  EXPECT_GT(finite, 10);
+  const auto ha = a.history(), hb = b.history();
+  EXPECT_TRUE(bitwise_equal(ha.scalars.at("water_mass_balance_error"),
+                            hb.scalars.at("water_mass_balance_error")));
+  EXPECT_TRUE(bitwise_equal(ha.scalars.at("stored_energy"), hb.scalars.at("stored_energy")));
+}
+
+}  // namespace
+}  // namespace ppm::simulation
