@@ -12,13 +12,21 @@
 //   and undamaged ones in its bottom colour; the Xvfb process is gone afterwards.
 // - 3D threshold/clip: exactly the points passing the filters are drawn.
 // - SVG/PDF plots contain vector line primitives, not an embedded image.
+// - Deformed x50 renders of a plate stretched 0.4 % with a full-width pre-cut crack
+//   opened by w: no white pixel between the rows pulled apart, a white band where the
+//   crack opened.
+// - report: every number of report.md (and its HTML twin) against the results file and
+//   the synthetic oracles; each figure exists and passes pixel statistics.
+// - compare --png: both paths drawn where they lie over the damage map.
+// - ppm-pre --preview: colour areas of the node-set and pre-cut images against the
+//   model's set sizes and damaged points.
 #include <gtest/gtest.h>
 
-#include <chrono>
-#include <thread>
 #include <signal.h>
 #include <unistd.h>
 #include <zlib.h>
+#include <chrono>
+#include <thread>
 
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
@@ -38,6 +46,10 @@
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -45,6 +57,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -54,10 +67,13 @@
 #include "discretization/crack.hpp"
 #include "discretization/family.hpp"
 #include "io/hdf5_file.hpp"
+#include "io/model_file.hpp"
 #include "io/results_file.hpp"
+#include "post/crack_path.hpp"
 #include "post/render_display.hpp"
 #include "post/render_figure.hpp"
 #include "post/render_plot.hpp"
+#include "post/report.hpp"
 #include "post/vtk_export.hpp"
 
 namespace fs = std::filesystem;
@@ -70,7 +86,9 @@ constexpr double kD = 1e-3;         // lattice spacing [m]
 constexpr double kCrackY = 9.5e-3;  // crack line
 constexpr double kPrecutEnd = 19.5e-3;
 constexpr double kGrowthEnd = 29.5e-3;
-constexpr double kOpening = 1e-5;  // [m]
+constexpr double kOpening = 1e-5;         // [m]
+constexpr double kStrain = 4e-3;          // stretched plate: uniform strain in y
+constexpr double kStretchOpening = 2e-5;  // stretched plate: crack opening [m]
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -157,10 +175,20 @@ io::StepData make_step_2d(const io::Model& m, Index k, double time, double tip) 
 io::History make_history(Index rows) {
   io::History h;
   h.dim = 2;
-  h.scalar_names = {"time", "mean_displacement_top_y", "dissipated_energy_total"};
+  h.scalar_names = {"time",
+                    "mean_displacement_top_y",
+                    "dissipated_energy_total",
+                    "step_wall_time",
+                    "newton_iterations_mech",
+                    "newton_iterations_flow",
+                    "water_mass_balance_error"};
   for (Index t = 0; t < rows; ++t) {
     const double u = 1e-5 * t;
     h.scalars["time"].push_back(0.1 * t);
+    h.scalars["step_wall_time"].push_back(0.01 * static_cast<double>(1 + t % 3));
+    h.scalars["newton_iterations_mech"].push_back(static_cast<double>(2 + t % 4));
+    h.scalars["newton_iterations_flow"].push_back(static_cast<double>(1 + t % 2));
+    h.scalars["water_mass_balance_error"].push_back(1e-9 * static_cast<double>(t % 5) - 2e-9);
     h.scalars["mean_displacement_top_y"].push_back(u);
     h.scalars["dissipated_energy_total"].push_back(t > 10 ? 0.1 * (t - 10) : 0.0);
     // Reaction: linear rise, peak at t = 12, softening.
@@ -173,7 +201,7 @@ io::History make_history(Index rows) {
 
 struct Fixture {
   fs::path dir;
-  std::string results2d, results3d, results20k;
+  std::string results2d, results3d, results20k, stretched;
   io::Model model2d;
   std::vector<io::StepData> steps2d;
 };
@@ -239,6 +267,29 @@ Fixture& fixture() {
         dmg.values[i] = 0.5 + 0.5 * std::sin(300.0 * big.points.x[2 * i]) *
                                   std::cos(200.0 * big.points.x[2 * i + 1]);
       s.fields["damage"] = dmg;
+      w.write_step(s);
+      w.close(make_history(2));
+    }
+    // Plate stretched by kStrain in y with a full-width pre-cut crack along y = 9.5 d
+    // opened by kStretchOpening: no damage, every bond intact but the pre-cut ones.
+    {
+      auto cut = discretization::crack_from_polyline(
+          "cut", {{-0.5 * kD, kCrackY, 0.0}, {40.5 * kD, kCrackY, 0.0}});
+      io::Model m = make_model(2, 40, 20, 1, {cut});
+      fx.stretched = (fx.dir / "stretched.h5").string();
+      io::ResultsWriter w(fx.stretched, m, "ppm: 1\n");
+      io::StepData s;
+      s.step = 1;
+      s.time = 1.0;
+      const Index n = m.points.size();
+      io::FieldData u{std::vector<double>(2 * n, 0.0), 2}, dmg{std::vector<double>(n, 0.0), 1};
+      for (Index i = 0; i < n; ++i) {
+        const double y = m.points.x[2 * i + 1];
+        u.values[2 * i + 1] = kStrain * y + (y > kCrackY ? 0.5 : -0.5) * kStretchOpening;
+      }
+      s.fields["displacement"] = u;
+      s.fields["damage"] = dmg;
+      s.broken = m.family.precut;
       w.write_step(s);
       w.close(make_history(2));
     }
@@ -902,6 +953,446 @@ TEST(Display, UsesWorkingDisplayAndStartsXvfbOtherwise) {
   }
   EXPECT_STREQ(std::getenv("DISPLAY"), ":9999");
   unsetenv("DISPLAY");
+}
+
+TEST(Render, DeformedStretchLeavesNoGapsBetweenRows) {
+  auto& fx = fixture();
+  RenderOptions o;
+  o.results = {fx.stretched};
+  o.deformed = true;
+  o.scale = 50.0;
+  o.output = (fx.dir / "stretched.png").string();
+  const RenderResult r = render_figure(o);
+  const Image img = read_png(o.output);
+  const PanelInfo& p = r.panels.at(0);
+  auto px = [&](double x) {
+    return p.pixel[0] + (x - p.world[0]) / (p.world[1] - p.world[0]) * (p.pixel[1] - p.pixel[0]);
+  };
+  auto py = [&](double y) {
+    return p.pixel[2] + (y - p.world[2]) / (p.world[3] - p.world[2]) * (p.pixel[3] - p.pixel[2]);
+  };
+  // Drawn (x50) position of lattice row j.
+  auto row_y = [&](int j) {
+    const double y = j * kD;
+    return y + 50.0 * (kStrain * y + (y > kCrackY ? 0.5 : -0.5) * kStretchOpening);
+  };
+  auto white = [](const std::array<int, 3>& c) {
+    return c[0] >= 250 && c[1] >= 250 && c[2] >= 250;
+  };
+  // White share of the pixels inside a world rectangle (shrunk by `inset` pixels).
+  auto white_share = [&](double x0, double x1, double y0, double y1, double inset) {
+    Index total = 0, w = 0;
+    for (int y = static_cast<int>(std::ceil(py(y0) + inset)); y <= std::floor(py(y1) - inset); ++y)
+      for (int x = static_cast<int>(std::ceil(px(x0) + inset)); x <= std::floor(px(x1) - inset);
+           ++x)
+        ++total, w += white(img.at(x, y));
+    EXPECT_GT(total, 100);
+    return total > 0 ? static_cast<double>(w) / static_cast<double>(total) : 1.0;
+  };
+  // Rows are 1.2 d apart; squares of side d would leave 1/6 of this area white.
+  const double below = white_share(0.0, 39 * kD, row_y(0), row_y(9), 0.0);
+  const double above = white_share(0.0, 39 * kD, row_y(10), row_y(19), 0.0);
+  EXPECT_EQ(below, 0.0) << "gaps between the stretched rows below the crack";
+  EXPECT_EQ(above, 0.0) << "gaps between the stretched rows above the crack";
+  // The opened crack: rows 9 and 10 keep their d/2 half-widths towards it, a gap of
+  // 0.2 d (stretch) + 50 w = 1.2 d that stays white.
+  const double gap = white_share(kD, 38 * kD, row_y(9) + 0.5 * kD, row_y(10) - 0.5 * kD, 1.5);
+  EXPECT_GT(gap, 0.99) << "the crack opening is drawn as a gap";
+  std::printf("[ pixels ] stretched x50: white share between rows %.4f / %.4f, in the crack %.4f\n",
+              below, above, gap);
+}
+
+/// The table rows of a report page: quantity -> {value, unit}.
+std::map<std::string, std::pair<std::string, std::string>> md_table(const std::string& md) {
+  std::map<std::string, std::pair<std::string, std::string>> out;
+  std::istringstream is(md);
+  for (std::string line; std::getline(is, line);) {
+    if (line.rfind("| ", 0) != 0 || line.rfind("| quantity", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::size_t pos = 2;
+    for (std::size_t bar; (bar = line.find(" | ", pos)) != std::string::npos; pos = bar + 3)
+      cells.push_back(line.substr(pos, bar - pos));
+    cells.push_back(line.substr(pos, line.size() - pos - 2));
+    if (cells.size() == 3) out[cells[0]] = {cells[1], cells[2]};
+  }
+  return out;
+}
+
+/// Pixels of `img` (x < x_end) within `tol` of `rgb`.
+Index count_colour(const Image& img, const std::array<int, 3>& rgb, int tol, int x_end) {
+  Index k = 0;
+  for (int y = 0; y < img.h; ++y)
+    for (int x = 0; x < std::min(x_end, img.w); ++x) k += near(img.at(x, y), rgb, tol);
+  return k;
+}
+
+std::size_t distinct_colours(const Image& img, int x_end) {
+  std::set<int> colours;
+  for (int y = 0; y < img.h; ++y)
+    for (int x = 0; x < std::min(x_end, img.w); ++x) {
+      const auto c = img.at(x, y);
+      colours.insert(c[0] << 16 | c[1] << 8 | c[2]);
+    }
+  return colours.size();
+}
+
+TEST(Report, NumbersMatchResultsAndFiguresPassPixelStatistics) {
+  auto& fx = fixture();
+  const fs::path out = fx.dir / "report";
+  ReportOptions o;
+  o.results = fx.results2d;
+  o.output_dir = out.string();
+  const ReportResult r = write_report(o);
+  const std::string md = read_text(out / "report.md");
+  const std::string html = read_text(out / "report.html");
+  ASSERT_FALSE(md.empty());
+  ASSERT_NE(html.find("<html"), std::string::npos);
+  const auto rows = md_table(md);
+  auto value = [&](const std::string& q) {
+    auto it = rows.find(q);
+    EXPECT_NE(it, rows.end()) << "row '" << q << "' missing in\n" << md;
+    return it == rows.end() ? std::string("nan") : it->second.first;
+  };
+  auto number = [&](const std::string& q) { return std::strtod(value(q).c_str(), nullptr); };
+  auto unit = [&](const std::string& q) {
+    auto it = rows.find(q);
+    return it == rows.end() ? std::string() : it->second.second;
+  };
+  // Every row of the Markdown table is in the HTML twin with the same value.
+  // (No quantity, value or unit of this page needs HTML escaping.)
+  for (const auto& [q, vu] : rows) {
+    EXPECT_NE(html.find("<td>" + q + "</td><td class=\"v\">" + vu.first + "</td><td>" + vu.second +
+                        "</td>"),
+              std::string::npos)
+        << q;
+  }
+
+  // Against the results file and the synthetic history (make_history(21)).
+  const auto& m = fx.model2d;
+  const auto& s = fx.steps2d[2];
+  EXPECT_EQ(value("dimension"), "2");
+  EXPECT_EQ(value("points"), std::to_string(m.points.size()));
+  EXPECT_EQ(value("bonds"), std::to_string(m.family.num_bonds() / 2));
+  EXPECT_EQ(value("time steps"), "21");
+  EXPECT_EQ(value("output steps"), "3");
+  EXPECT_NEAR(number("final time"), 2.0, 1e-12);
+  EXPECT_EQ(unit("final time"), "s");
+  double wall = 0.0, mech = 0.0, flow = 0.0;
+  for (int t = 0; t <= 20; ++t) wall += 0.01 * (1 + t % 3), mech += 2 + t % 4, flow += 1 + t % 2;
+  EXPECT_NEAR(number("wall time"), wall, 1e-5 * wall);
+  EXPECT_EQ(number("Newton iterations (mechanics)"), mech);
+  EXPECT_EQ(number("Newton iterations (flow)"), flow);
+  // Peak of the synthetic reaction: 5e4 * 12 N/m at t = 12 (u = 1.2e-4 m).
+  EXPECT_NEAR(number("peak load (top, y)"), 6e5, 1e-6 * 6e5);
+  EXPECT_EQ(unit("peak load (top, y)"), "N/m");
+  EXPECT_NEAR(number("displacement at peak load"), 1.2e-4, 1e-9);
+  const auto [pre, grow] = count_broken(m, s);
+  EXPECT_EQ(value("broken bonds"), std::to_string(pre + grow));
+  EXPECT_EQ(value("pre-cut bonds"), std::to_string(pre));
+  EXPECT_NEAR(number("final dissipation"), 1.0, 1e-9);
+  EXPECT_EQ(unit("final dissipation"), "J/m");
+  EXPECT_NEAR(number("max water mass balance error"), 2e-9, 1e-14);
+  // Crack: the page reports the extraction of the last step, which is within the
+  // extraction's contract (length within 2 % + delta, tip within delta/2) of the truth:
+  // growth from x = 19.5 d to 29.5 d along y = 9.5 d.
+  const StepCracks sc = analyse_step(m, s.broken, s.step, s.time);
+  const double length = number("crack length (new growth)");
+  EXPECT_NEAR(length, sc.growth_size(), 1e-5 * sc.growth_size());
+  const double delta = 3 * kD;
+  EXPECT_NEAR(length, kGrowthEnd - kPrecutEnd, 0.02 * (kGrowthEnd - kPrecutEnd) + delta);
+  ASSERT_EQ(r.numbers.tips.size(), 1u);
+  const std::string tip = value("crack tip 1");
+  const double tx = std::strtod(tip.c_str(), nullptr);
+  const double ty = std::strtod(tip.substr(tip.find(',') + 1).c_str(), nullptr);
+  EXPECT_LT(std::hypot(tx - kGrowthEnd, ty - kCrackY), 0.5 * delta) << tip;
+  EXPECT_EQ(rows.count("crack tip 2"), 0u);
+
+  // Figures: every one embedded in both pages, present, and with the expected content.
+  const std::vector<std::string> expected{"damage.png",      "pressure.png", "load_curve.png",
+                                          "dissipation.png", "newton.png",   "step_time.png",
+                                          "mass_balance.png"};
+  std::vector<std::string> got;
+  for (const auto& f : r.figures) got.push_back(f.file);
+  EXPECT_EQ(got, expected);
+  EXPECT_TRUE(r.missing.empty());
+  for (const auto& f : expected) {
+    EXPECT_NE(md.find("](" + f + ")"), std::string::npos) << f;
+    EXPECT_NE(html.find("<img src=\"" + f + "\""), std::string::npos) << f;
+  }
+  for (const char* svg : {"load_curve.svg", "dissipation.svg"}) {
+    const std::string text = read_text(out / svg);
+    EXPECT_NE(text.find("<svg"), std::string::npos) << svg;
+    EXPECT_EQ(text.find("<image"), std::string::npos) << svg;
+  }
+  // Damage map: the colour bar strip at the right, and damage-1 points drawn in the
+  // map's top colour (red) over an area that matches their share of the points.
+  const Image dmg = read_png((out / "damage.png").string());
+  const int panel_end = dmg.w - 150;
+  EXPECT_GT(distinct_colours(dmg, dmg.w), 100u);
+  Index coloured = 0;
+  for (int y = 0; y < dmg.h; ++y)
+    for (int x = 0; x < panel_end; ++x) {
+      const auto c = dmg.at(x, y);
+      coloured += std::max({c[0], c[1], c[2]}) - std::min({c[0], c[1], c[2]}) > 150;
+    }
+  const Index red = count_colour(dmg, {255, 0, 0}, 2, panel_end);
+  const auto& dv = s.fields.at("damage").values;
+  const double ones = static_cast<double>(std::count(dv.begin(), dv.end(), 1.0));
+  const double share = ones / static_cast<double>(dv.size());
+  EXPECT_NEAR(static_cast<double>(red) / static_cast<double>(coloured), share, 0.25 * share)
+      << red << " red of " << coloured;
+  Index bar_colours = 0;
+  {
+    std::set<int> col;
+    for (int x = panel_end; x < dmg.w; ++x)
+      for (int y = 0; y < dmg.h; ++y) {
+        const auto c = dmg.at(x, y);
+        if (std::max({c[0], c[1], c[2]}) - std::min({c[0], c[1], c[2]}) > 200)
+          col.insert(c[0] << 16 | c[1] << 8 | c[2]);
+      }
+    bar_colours = static_cast<Index>(col.size());
+  }
+  EXPECT_GE(bar_colours, 100) << "colour bar";
+  const Image pres = read_png((out / "pressure.png").string());
+  EXPECT_GT(distinct_colours(pres, pres.w - 150), 100u) << "pressure map";
+  // Line plots: the first line's colour (and the second's for the two Newton series)
+  // over a stretch of pixels, on a mostly white background.
+  const std::array<int, 3> first{31, 119, 180}, second{214, 39, 40};
+  for (const char* f :
+       {"load_curve.png", "dissipation.png", "newton.png", "step_time.png", "mass_balance.png"}) {
+    const Image img = read_png((out / f).string());
+    EXPECT_EQ(img.w, 800) << f;
+    EXPECT_EQ(img.h, 500) << f;
+    EXPECT_GT(count_colour(img, first, 30, img.w), 300) << f;
+    EXPECT_GT(count_colour(img, {255, 255, 255}, 0, img.w), img.w * img.h / 2) << f;
+    if (std::string(f) == "newton.png") {
+      EXPECT_GT(count_colour(img, second, 30, img.w), 300);
+    }
+  }
+  std::printf(
+      "[ report ] %zu figures; damage map: %lld red of %lld coloured px (share %.4f, "
+      "points %.4f); colour bar %lld colours\n",
+      r.figures.size(), static_cast<long long>(red), static_cast<long long>(coloured),
+      static_cast<double>(red) / static_cast<double>(coloured), share,
+      static_cast<long long>(bar_colours));
+}
+
+TEST(Report, CommandLineWritesThePageAndListsMissingData) {
+  auto& fx = fixture();
+  // A run with damage only: no reaction set, no flow, no bond flags, no pre-cut crack,
+  // and a history of time alone.
+  const std::string bare = (fx.dir / "bare.h5").string();
+  {
+    io::Model m = make_model(2, 12, 8, 1, {});
+    io::ResultsWriter w(bare, m, "ppm: 1\n");
+    io::StepData s;
+    s.step = 3;
+    s.time = 0.5;
+    s.fields["damage"] = {std::vector<double>(m.points.size(), 0.25), 1};
+    w.write_step(s);
+    io::History h;
+    h.dim = 2;
+    h.scalar_names = {"time"};
+    h.scalars["time"] = {0.25, 0.5};
+    w.close(h);
+  }
+  const fs::path out = fx.dir / "report_bare";
+  const std::string cmd =
+      std::string("'") + PPM_POST_EXE + "' -q report '" + bare + "' -o '" + out.string() + "'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string md = read_text(out / "report.md");
+  const auto rows = md_table(md);
+  ASSERT_TRUE(rows.count("points")) << md;
+  EXPECT_EQ(rows.at("points").first, "96");
+  EXPECT_EQ(rows.at("time steps").first, "2");
+  EXPECT_EQ(rows.at("final time").first, "0.5");
+  EXPECT_EQ(rows.at("wall time").first, "n/a");
+  ASSERT_TRUE(rows.count("peak load (none)")) << md;
+  EXPECT_EQ(rows.at("peak load (none)").first, "n/a");
+  EXPECT_EQ(rows.at("broken bonds").first, "0");
+  EXPECT_NE(md.find("Step 3 stores no bond flags: the broken-bond and crack numbers count the "
+                    "pre-cut bonds only."),
+            std::string::npos);
+  EXPECT_EQ(rows.count("Newton iterations (flow)"), 0u);
+  for (const char* line : {"Load curve: /history/reaction holds no displacement-controlled set.",
+                           "Dissipation: /history/dissipated_energy_total is not stored.",
+                           "Newton iterations: not in /history.",
+                           "Step wall time: /history/step_wall_time is not stored.",
+                           "Water mass balance error: not in /history (a run without flow)."})
+    EXPECT_NE(md.find(line), std::string::npos) << line;
+  // The damage map (uniform 0.25: one colour of the map over the whole model).
+  const Image img = read_png((out / "damage.png").string());
+  EXPECT_GT(count_colour(img, {0, 0, 0}, 255, img.w - 150) -
+                count_colour(img, {255, 255, 255}, 0, img.w - 150),
+            0);
+  std::set<int> model_colours;
+  for (int y = 0; y < img.h; ++y)
+    for (int x = 0; x < img.w - 150; ++x) {
+      const auto c = img.at(x, y);
+      if (std::max({c[0], c[1], c[2]}) - std::min({c[0], c[1], c[2]}) > 150)
+        model_colours.insert(c[0] << 16 | c[1] << 8 | c[2]);
+    }
+  EXPECT_EQ(model_colours.size(), 1u) << "one flat colour for damage 0.25";
+  EXPECT_FALSE(fs::exists(out / "pressure.png"));
+  EXPECT_FALSE(fs::exists(out / "load_curve.png"));
+  EXPECT_FALSE(fs::exists(out / "newton.png"));
+  const std::string html = read_text(out / "report.html");
+  EXPECT_NE(html.find("Load curve: /history/reaction holds no displacement-controlled set."),
+            std::string::npos);
+}
+
+TEST(Compare, PngDrawsBothPathsOverTheDamageMap) {
+  auto& fx = fixture();
+  const double shift = 3 * kD;
+  const fs::path ref = fx.dir / "shifted.csv";
+  {
+    std::ofstream f(ref);
+    f.precision(17);
+    f << "x,y\n"
+      << kPrecutEnd << "," << kCrackY + shift << "\n"
+      << kGrowthEnd << "," << kCrackY + shift << "\n";
+  }
+  const fs::path png = fx.dir / "compare.png", json = fx.dir / "compare.json";
+  const std::string cmd = std::string("'") + PPM_POST_EXE + "' -q compare '" + fx.results2d +
+                          "' --reference '" + ref.string() + "' --png '" + png.string() + "' -o '" +
+                          json.string() + "'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto j = nlohmann::json::parse(read_text(json));
+  EXPECT_NEAR(j["path"]["hausdorff"].get<double>(), shift, 0.5 * kD);
+  const auto world = j["figure"]["world"].get<std::array<double, 4>>();
+  const auto pixel = j["figure"]["pixel"].get<std::array<double, 4>>();
+  const Image img = read_png(png.string());
+  EXPECT_EQ(img.w, j["figure"]["size"][0].get<int>());
+  auto to_px = [&](double x, double y) {
+    return std::array<int, 2>{
+        static_cast<int>(
+            std::lround(pixel[0] + (x - world[0]) / (world[1] - world[0]) * (pixel[1] - pixel[0]))),
+        static_cast<int>(std::lround(pixel[2] + (y - world[2]) / (world[3] - world[2]) *
+                                                    (pixel[3] - pixel[2])))};
+  };
+  auto found_near = [&](double x, double y, const std::array<int, 3>& rgb) {
+    const auto q = to_px(x, y);
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dx = -2; dx <= 2; ++dx)
+        if (near(img.at(q[0] + dx, q[1] + dy), rgb, 10)) return true;
+    return false;
+  };
+  // The reference (magenta) along its whole length.
+  int ref_samples = 0, ref_hits = 0;
+  for (double x = kPrecutEnd + 0.5 * kD; x <= kGrowthEnd - 0.5 * kD; x += 0.25 * kD)
+    ++ref_samples, ref_hits += found_near(x, kCrackY + shift, {255, 0, 255});
+  EXPECT_EQ(ref_hits, ref_samples);
+  // The run's extracted path (black) along every branch, where it lies.
+  const StepCracks sc = analyse_step(fx.model2d, fx.steps2d[2].broken, 20, 2.0);
+  int run_samples = 0, run_hits = 0, far_from_ref = 0;
+  for (const auto& p : sc.paths)
+    for (const auto& b : p.branches)
+      for (std::size_t k = 0; k + 1 < b.vertices.size(); ++k) {
+        const auto& a = b.vertices[k];
+        const auto& e = b.vertices[k + 1];
+        const double len = std::hypot(e[0] - a[0], e[1] - a[1]);
+        for (double t = 0; t < len; t += 0.25 * kD) {
+          const double x = a[0] + (e[0] - a[0]) * t / len, y = a[1] + (e[1] - a[1]) * t / len;
+          ++run_samples, run_hits += found_near(x, y, {0, 0, 0});
+          far_from_ref += !found_near(x, y, {255, 0, 255});
+        }
+      }
+  EXPECT_GT(run_samples, 30);
+  EXPECT_EQ(run_hits, run_samples);
+  EXPECT_EQ(far_from_ref, run_samples) << "the two paths are drawn apart";
+  // The damage map under them: the crack band in the map's top colour.
+  EXPECT_GT(count_colour(img, {255, 0, 0}, 2, img.w - 150), 1000);
+}
+
+TEST(Preview, PpmPreImagesShowSetsAndPrecutBonds) {
+  auto& fx = fixture();
+  const fs::path dir = fx.dir / "preview";
+  fs::create_directories(dir);
+  const fs::path scene = dir / "scene.yaml";
+  std::ofstream(scene) << R"(ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0.0, 0.0], max: [0.04, 0.02]}}
+  spacing: 1.0e-3
+  horizon_ratio: 3.0
+  cracks:
+    - {name: notch, polyline: [[-0.001, 0.0101], [0.02, 0.0101]]}
+  sets:
+    top: {box: {min: [-1.0, 0.0175], max: [1.0, 1.0]}}
+    bottom: {box: {min: [-1.0, -1.0], max: [1.0, 0.0045]}}
+materials:
+  soil:
+    model: correspondence_elastic
+    bulk_modulus: 13.46e9
+    shear_modulus: 10.95e9
+    stabilization: 1.0
+    influence: constant
+    solid_density: 2000
+    porosity: 0.25
+    fracture: {energy_release_rate: 95}
+physics: {fluid: none, inertia: false}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {x: 0, y: "1.0e-8*t"}}
+time: {end: 10, step: 1}
+output: {every: 1, fields: [displacement, damage]}
+)";
+  const fs::path model = dir / "model.h5", png = dir / "preview.png";
+  const std::string cmd = std::string("'") + PPM_PRE_EXE + "' -q '" + scene.string() + "' -o '" +
+                          model.string() + "' --preview '" + png.string() + "'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const io::Model m = io::read_model(model.string());
+  const Index n = m.points.size();
+  // Expected shares: set value k (1-based in name order, the last set wins) per point;
+  // damaged = points with at least one pre-cut bond.
+  std::vector<int> set_of(n, 0);
+  int k = 0;
+  for (const auto& [name, members] : m.sets) {
+    ++k;
+    for (Index i : members) set_of[i] = k;
+  }
+  ASSERT_EQ(k, 2);
+  double share[3] = {0, 0, 0};
+  for (int v : set_of) share[v] += 1.0 / static_cast<double>(n);
+  Index damaged = 0;
+  for (Index i = 0; i < n; ++i) {
+    bool cut = false;
+    for (Index b = m.family.begin(i); b < m.family.end(i); ++b) cut |= m.family.precut[b] != 0;
+    damaged += cut;
+  }
+  ASSERT_GT(damaged, 0);
+
+  // Node sets on a rainbow over [0, 2]: none blue, bottom (1) green, top (2) red.
+  const Image sets = read_png(png.string());
+  const int panel_end = sets.w - 150;
+  const double blue = static_cast<double>(count_colour(sets, {0, 0, 255}, 30, panel_end));
+  const double green = static_cast<double>(count_colour(sets, {0, 255, 0}, 30, panel_end));
+  const double red = static_cast<double>(count_colour(sets, {255, 0, 0}, 30, panel_end));
+  const double all = blue + green + red;
+  ASSERT_GT(all, 10000.0);
+  EXPECT_NEAR(blue / all, share[0], 0.03);
+  EXPECT_NEAR(green / all, share[1], 0.03);
+  EXPECT_NEAR(red / all, share[2], 0.03);
+  // Pre-cut bonds: the points with a cut bond coloured (not the bottom blue) over their
+  // share of the drawn area.
+  const Image cracks = read_png(png.string() + ".cracks.png");
+  Index saturated = 0, pure_blue = 0;
+  for (int y = 0; y < cracks.h; ++y)
+    for (int x = 0; x < panel_end; ++x) {
+      const auto c = cracks.at(x, y);
+      if (std::max({c[0], c[1], c[2]}) - std::min({c[0], c[1], c[2]}) <= 150) continue;
+      ++saturated;
+      pure_blue += near(c, {0, 0, 255}, 2);
+    }
+  const double cut_share = static_cast<double>(damaged) / static_cast<double>(n);
+  EXPECT_NEAR(1.0 - static_cast<double>(pure_blue) / static_cast<double>(saturated), cut_share,
+              0.03);
+  EXPECT_FALSE(fs::exists(png.string() + ".preview.h5")) << "temporary results file removed";
+  std::printf(
+      "[ preview ] sets: blue %.4f (%.4f) green %.4f (%.4f) red %.4f (%.4f); "
+      "cut points %.4f of area vs %.4f of points\n",
+      blue / all, share[0], green / all, share[1], red / all, share[2],
+      1.0 - static_cast<double>(pure_blue) / static_cast<double>(saturated), cut_share);
 }
 
 }  // namespace ppm::post::testing

@@ -1,6 +1,8 @@
 // crack-path, aperture, compare: crack geometry from broken bonds (design §6.2), aperture
 // at fracture points and profiles along the cracks, comparison with references.
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -15,6 +17,9 @@
 #include "post/commands.hpp"
 #include "post/compare.hpp"
 #include "post/crack_path.hpp"
+#if PPM_POST_VTK
+#include "post/render_figure.hpp"
+#endif
 
 namespace ppm::post {
 
@@ -224,7 +229,7 @@ Command add_compare(CLI::App& app) {
       "crack path against a reference (CSV polyline or results.h5) and load curve against a "
       "reference CSV (JSON)");
   struct Opts {
-    std::string path, reference, load_curve, set, output;
+    std::string path, reference, load_curve, set, output, png;
     Index step = -1, reference_step = -1;
     int component = -1;
     bool include_precut = false, abs = false;
@@ -247,9 +252,15 @@ Command add_compare(CLI::App& app) {
                   "factor applied to the reference displacements");
   sub->add_flag("--abs", o->abs, "compare magnitudes |load| against |displacement|");
   sub->add_option("-o,--output", o->output, "JSON file (default: stdout)");
+#if PPM_POST_VTK
+  sub->add_option("--png", o->png,
+                  "draw the run's path (black) and the reference (magenta) over the damage map");
+#endif
   return {sub, [o]() {
             if (o->reference.empty() && o->load_curve.empty())
               throw InputError(o->path, "compare: give --reference and/or --load-curve");
+            if (!o->png.empty() && o->reference.empty())
+              throw InputError(o->path, "compare --png: draws crack paths, give --reference");
             io::ResultsReader r(o->path);
             const auto& m = r.model();
             nlohmann::json j{{"file", o->path}};
@@ -292,6 +303,38 @@ Command add_compare(CLI::App& app) {
                            {"reference_length", c.reference_length},
                            {"length_ratio", c.length_ratio},
                            {"tip_distance", c.tip_distance}};
+#if PPM_POST_VTK
+              if (!o->png.empty()) {
+                RenderOptions ro;
+                ro.results = {o->path};
+                ro.field = "damage";
+                ro.steps = std::to_string(sc.step);
+                ro.output = o->png;
+                char title[160];
+                std::snprintf(title, sizeof title,
+                              "crack path vs reference: Hausdorff %.3g m, tip distance %.3g m",
+                              c.hausdorff, c.tip_distance);
+                ro.title = title;
+                auto add = [&](const std::vector<Polyline>& ls, const std::array<double, 3>& rgb,
+                               const std::string& label) {
+                  for (std::size_t k = 0; k < ls.size(); ++k) {
+                    Overlay ov;
+                    ov.vertices = ls[k].vertices;
+                    ov.color = rgb;
+                    ov.label = k == 0 ? label : std::string();
+                    ro.overlays.push_back(std::move(ov));
+                  }
+                };
+                add(ref, {1.0, 0.0, 1.0}, "reference");
+                add(lines, {0.0, 0.0, 0.0}, "run");
+                const RenderResult rr = render_figure(ro);
+                const PanelInfo& p = rr.panels.at(0);
+                j["figure"] = {{"file", o->png},
+                               {"size", {rr.width, rr.height}},
+                               {"world", p.world},
+                               {"pixel", p.pixel}};
+              }
+#endif
             }
             if (!o->load_curve.empty()) {
               const auto h = r.history();
@@ -337,7 +380,15 @@ Command add_compare(CLI::App& app) {
                 ref.y[k] *= o->load_scale;
                 if (o->abs) ref.x[k] = std::abs(ref.x[k]), ref.y[k] = std::abs(ref.y[k]);
               }
-              const auto c = compare_curves(run, ref);
+              const auto c = [&] {
+                try {
+                  return compare_curves(run, ref);
+                } catch (const InputError& e) {  // compare_curves knows no file names
+                  const std::string msg = e.diagnostics().at(0).message;
+                  const bool run_side = run.x.size() < 2 || msg.find("the run") != msg.npos;
+                  throw InputError(run_side ? o->path : o->load_curve, msg);
+                }
+              }();
               j["load_curve"] = {{"set", set},
                                  {"component", std::string(1, "xyz"[comp])},
                                  {"reference", o->load_curve},

@@ -106,8 +106,11 @@ void DisplayGuard::start_xvfb(int width, int height) {
   // The write end becomes fd 3 of the child, which Xvfb reports the display number on.
   constexpr int kChildFd = 3;
   const std::string fd_arg = std::to_string(kChildFd);
+  // -noreset: an X server resets when its last client disconnects and refuses new
+  // connections meanwhile; a probe (display_usable) followed by VTK's own connection
+  // would otherwise race with that reset.
   std::vector<std::string> args = {xvfb,      "-displayfd", fd_arg, "-nolisten", "tcp",
-                                   "-screen", "0",          screen, "-nocursor"};
+                                   "-screen", "0",          screen, "-nocursor", "-noreset"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

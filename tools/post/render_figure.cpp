@@ -2,6 +2,8 @@
 
 #include <vtkActor.h>
 #include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
 #include <vtkColorTransferFunction.h>
 #include <vtkCubeSource.h>
 #include <vtkDoubleArray.h>
@@ -10,7 +12,6 @@
 #include <vtkNew.h>
 #include <vtkOutlineSource.h>
 #include <vtkPNGWriter.h>
-#include <vtkPlaneSource.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
@@ -22,14 +23,17 @@
 #include <vtkSmartPointer.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
+#include <vtkTypeInt64Array.h>
 #include <vtkWindowToImageFilter.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <unordered_map>
 
 #include <spdlog/spdlog.h>
 
@@ -59,8 +63,66 @@ struct PanelData {
   double spacing = 0.0;
   std::vector<double> xyz;  ///< [n*3] drawn points (after threshold and clip)
   std::vector<double> value;
+  std::vector<double> rect;            ///< 2D: [n*4] x0, x1, y0, y1 of each drawn rectangle
   std::array<double, 6> all_bounds{};  ///< bounds of every point (for the 3D outline)
 };
+
+/// 2D rectangles of every point (see the header): rect[4i..4i+3] = x0, x1, y0, y1 [m].
+/// `x` holds the drawn coordinates [n*2]; a bond counts as intact when neither of its
+/// two directed entries is flagged in `broken` (the pre-cut flags when no step flags
+/// are stored).
+std::vector<double> point_rectangles(const io::Model& m, const std::vector<double>& x,
+                                     const std::vector<std::uint8_t>& broken, double point_size) {
+  const Index n = m.points.size();
+  const double d = m.points.spacing;
+  const auto& fam = m.family;
+  const auto& flags = broken.empty() ? fam.precut : broken;
+  std::vector<double> rect(4 * n);
+  const bool have_lattice = static_cast<Index>(m.points.lattice.size()) == 2 * n;
+  std::unordered_map<std::int64_t, Index> at;
+  std::int64_t lo[2] = {0, 0}, width = 1;
+  if (have_lattice) {
+    std::int64_t hi[2] = {0, 0};
+    for (int a = 0; a < 2; ++a) {
+      lo[a] = hi[a] = n > 0 ? m.points.lattice[a] : 0;
+      for (Index i = 0; i < n; ++i) {
+        lo[a] = std::min(lo[a], m.points.lattice[2 * i + a]);
+        hi[a] = std::max(hi[a], m.points.lattice[2 * i + a]);
+      }
+    }
+    width = hi[0] - lo[0] + 3;
+    at.reserve(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i)
+      at.emplace(
+          (m.points.lattice[2 * i] - lo[0] + 1) + width * (m.points.lattice[2 * i + 1] - lo[1] + 1),
+          i);
+  }
+  auto intact_neighbour = [&](Index i, int axis, int sign) -> Index {
+    if (!have_lattice || fam.neighbors.empty()) return -1;
+    std::int64_t li[2] = {m.points.lattice[2 * i] - lo[0] + 1,
+                          m.points.lattice[2 * i + 1] - lo[1] + 1};
+    li[axis] += sign;
+    auto it = at.find(li[0] + width * li[1]);
+    if (it == at.end()) return -1;
+    const Index j = it->second;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (fam.neighbors[b] != j) continue;
+      const Index rb = fam.reverse.empty() ? b : fam.reverse[b];
+      const bool cut = (!flags.empty() && (flags[b] != 0 || flags[rb] != 0));
+      return cut ? -1 : j;
+    }
+    return -1;
+  };
+  for (Index i = 0; i < n; ++i)
+    for (int a = 0; a < 2; ++a)
+      for (int sign : {-1, 1}) {
+        double h = 0.5 * d;
+        if (const Index j = intact_neighbour(i, a, sign); j >= 0)
+          h = std::clamp(0.5 * std::abs(x[2 * j + a] - x[2 * i + a]), 0.05 * d, 4.0 * d);
+        rect[4 * i + 2 * a + (sign > 0 ? 1 : 0)] = x[2 * i + a] + sign * point_size * h;
+      }
+  return rect;
+}
 
 vtkSmartPointer<vtkLookupTable> make_lut(const std::string& name, double lo, double hi,
                                          const std::string& file) {
@@ -148,6 +210,8 @@ std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_tit
       p.all_bounds = {1e300, -1e300, 1e300, -1e300, 1e300, -1e300};
       p.xyz.reserve(3 * n);
       p.value.reserve(n);
+      std::vector<Index> kept;
+      kept.reserve(n);
       for (Index i = 0; i < n; ++i) {
         double x[3] = {0.0, 0.0, 0.0};
         for (int c = 0; c < dim; ++c) {
@@ -166,10 +230,21 @@ std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_tit
         }
         p.xyz.insert(p.xyz.end(), x, x + 3);
         p.value.push_back(f.values[i]);
+        kept.push_back(i);
       }
       if (p.value.empty())
         throw InputError(path, "/steps/" + std::to_string(k) +
                                    ": no point left to draw after --threshold/--clip");
+      if (dim == 2) {
+        // Rectangles from every point's drawn position, then kept for the drawn ones.
+        std::vector<double> x2(2 * n);
+        for (Index i = 0; i < n; ++i)
+          for (int c = 0; c < 2; ++c)
+            x2[2 * i + c] = m.points.x[2 * i + c] + (u ? o.scale * (*u)[2 * i + c] : 0.0);
+        const std::vector<double> all = point_rectangles(m, x2, s.broken, o.point_size);
+        p.rect.reserve(4 * p.value.size());
+        for (Index i : kept) p.rect.insert(p.rect.end(), &all[4 * i], &all[4 * i] + 4);
+      }
       panels.push_back(std::move(p));
     }
   }
@@ -255,33 +330,98 @@ RenderResult render_figure(const RenderOptions& o) {
       pd->GetPointData()->SetScalars(vals);
 
       const double side = o.point_size * p.spacing;
-      vtkNew<vtkGlyph3DMapper> mapper;
-      mapper->SetInputData(pd);
+      vtkNew<vtkActor> actor;
+      // Drawn extent of the points' rectangles (2D) or cubes (3D), for the camera fit.
+      std::array<double, 4> drawn = {1e300, -1e300, 1e300, -1e300};
       if (p.dim == 2) {
-        vtkNew<vtkPlaneSource> square;
-        square->SetOrigin(-side / 2, -side / 2, 0.0);
-        square->SetPoint1(side / 2, -side / 2, 0.0);
-        square->SetPoint2(-side / 2, side / 2, 0.0);
-        square->Update();
-        mapper->SetSourceData(square->GetOutput());
+        // One flat quad per point, coloured by its cell scalar.
+        vtkNew<vtkDoubleArray> corners;
+        corners->SetNumberOfComponents(3);
+        corners->SetNumberOfTuples(4 * n);
+        double* c = corners->GetPointer(0);
+        vtkNew<vtkTypeInt64Array> offsets, conn;
+        offsets->SetNumberOfValues(n + 1);
+        conn->SetNumberOfValues(4 * n);
+        for (Index i = 0; i < n; ++i) {
+          const double* r = &p.rect[4 * i];
+          const double qx[4] = {r[0], r[1], r[1], r[0]}, qy[4] = {r[2], r[2], r[3], r[3]};
+          for (int v = 0; v < 4; ++v) {
+            c[12 * i + 3 * v] = qx[v], c[12 * i + 3 * v + 1] = qy[v], c[12 * i + 3 * v + 2] = 0.0;
+            conn->SetValue(4 * i + v, 4 * i + v);
+          }
+          offsets->SetValue(i, 4 * i);
+          drawn[0] = std::min(drawn[0], r[0]), drawn[1] = std::max(drawn[1], r[1]);
+          drawn[2] = std::min(drawn[2], r[2]), drawn[3] = std::max(drawn[3], r[3]);
+        }
+        offsets->SetValue(n, 4 * n);
+        vtkNew<vtkPoints> qpts;
+        qpts->SetData(corners);
+        vtkNew<vtkCellArray> quads;
+        quads->SetData(offsets, conn);
+        vtkNew<vtkPolyData> qd;
+        qd->SetPoints(qpts);
+        qd->SetPolys(quads);
+        qd->GetCellData()->SetScalars(vals);
+        vtkNew<vtkPolyDataMapper> mapper;
+        mapper->SetInputData(qd);
+        mapper->SetLookupTable(lut);
+        mapper->SetScalarRange(lo, hi);
+        mapper->SetScalarModeToUseCellData();
+        mapper->ScalarVisibilityOn();
+        mapper->SetUseLookupTableScalarRange(true);
+        actor->SetMapper(mapper);
+        actor->GetProperty()->LightingOff();
+        // Overlays in front of the quads (the camera looks down -z).
+        int legend_line = 0;
+        for (std::size_t k = 0; k < o.overlays.size(); ++k) {
+          const Overlay& ov = o.overlays[k];
+          if (ov.vertices.size() < 2) continue;
+          vtkNew<vtkPoints> lp;
+          lp->SetDataTypeToDouble();
+          std::vector<vtkIdType> ids;
+          for (const auto& v : ov.vertices)
+            ids.push_back(lp->InsertNextPoint(v[0], v[1], 0.25 * side));
+          vtkNew<vtkCellArray> line;
+          line->InsertNextCell(static_cast<vtkIdType>(ids.size()), ids.data());
+          vtkNew<vtkPolyData> ld;
+          ld->SetPoints(lp);
+          ld->SetLines(line);
+          vtkNew<vtkPolyDataMapper> lm;
+          lm->SetInputData(ld);
+          lm->ScalarVisibilityOff();
+          vtkNew<vtkActor> la;
+          la->SetMapper(lm);
+          la->GetProperty()->SetColor(ov.color[0], ov.color[1], ov.color[2]);
+          la->GetProperty()->SetLineWidth(static_cast<float>(ov.width));
+          la->GetProperty()->LightingOff();
+          ren->AddActor(la);
+          if (!ov.label.empty()) {
+            vtkNew<vtkTextActor> legend;
+            legend->SetInput(ov.label.c_str());
+            auto* tp = legend->GetTextProperty();
+            tp->SetColor(ov.color[0], ov.color[1], ov.color[2]);
+            tp->SetFontSize(16);
+            tp->SetJustificationToRight();
+            tp->SetVerticalJustificationToTop();
+            legend->SetPosition(pw - kPad, ph - 8 - 20.0 * legend_line++);
+            ren->AddActor2D(legend);
+          }
+        }
       } else {
+        vtkNew<vtkGlyph3DMapper> mapper;
+        mapper->SetInputData(pd);
         vtkNew<vtkCubeSource> cube;
         cube->SetXLength(side), cube->SetYLength(side), cube->SetZLength(side);
         cube->Update();
         mapper->SetSourceData(cube->GetOutput());
-      }
-      mapper->SetScaling(false);
-      mapper->SetOrient(false);
-      mapper->SetLookupTable(lut);
-      mapper->SetScalarRange(lo, hi);
-      mapper->SetScalarModeToUsePointData();
-      mapper->ScalarVisibilityOn();
-      mapper->SetUseLookupTableScalarRange(true);
-      vtkNew<vtkActor> actor;
-      actor->SetMapper(mapper);
-      if (p.dim == 2) {
-        actor->GetProperty()->LightingOff();
-      } else {
+        mapper->SetScaling(false);
+        mapper->SetOrient(false);
+        mapper->SetLookupTable(lut);
+        mapper->SetScalarRange(lo, hi);
+        mapper->SetScalarModeToUsePointData();
+        mapper->ScalarVisibilityOn();
+        mapper->SetUseLookupTableScalarRange(true);
+        actor->SetMapper(mapper);
         actor->GetProperty()->SetAmbient(0.35);
         actor->GetProperty()->SetDiffuse(0.65);
       }
@@ -307,17 +447,23 @@ RenderResult render_figure(const RenderOptions& o) {
 
       vtkCamera* cam = ren->GetActiveCamera();
       if (p.dim == 2) {
-        // Parallel projection fitting the drawing (plus half a glyph) below the label.
-        const double wx = (b[1] - b[0]) + side, wy = (b[3] - b[2]) + side;
-        const double s = std::max(wx / (pw - 2.0 * kPad), wy / (ph - kLabelHeight - 2.0 * kPad));
-        const double cx = 0.5 * (b[0] + b[1]), cy = 0.5 * (b[2] + b[3]) + s * kLabelHeight / 2;
+        // Parallel projection fitting the drawn rectangles below the label band (one
+        // more legend line per overlay beyond the first).
+        const int legend_lines =
+            static_cast<int>(std::count_if(o.overlays.begin(), o.overlays.end(),
+                                           [](const Overlay& v) { return !v.label.empty(); }));
+        const int label_h = kLabelHeight + 20 * std::max(0, legend_lines - 1);
+        const double wx = drawn[1] - drawn[0], wy = drawn[3] - drawn[2];
+        const double s = std::max(wx / (pw - 2.0 * kPad), wy / (ph - label_h - 2.0 * kPad));
+        const double cx = 0.5 * (drawn[0] + drawn[1]),
+                     cy = 0.5 * (drawn[2] + drawn[3]) + s * label_h / 2;
         cam->ParallelProjectionOn();
         cam->SetFocalPoint(cx, cy, 0.0);
         cam->SetPosition(cx, cy, 1.0);
         cam->SetViewUp(0.0, 1.0, 0.0);
         cam->SetParallelScale(s * ph / 2.0);
-        ren->ResetCameraClippingRange(b[0] - side, b[1] + side, b[2] - side, b[3] + side, -side,
-                                      side);
+        ren->ResetCameraClippingRange(drawn[0] - side, drawn[1] + side, drawn[2] - side,
+                                      drawn[3] + side, -side, side);
       } else {
         // Context: the outline of the whole model when points are hidden.
         if (!o.threshold_field.empty() || o.clip) {

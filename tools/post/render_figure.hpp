@@ -1,8 +1,14 @@
 // `ppm-post render`: off-screen contour maps of a field over the points (reference or
 // deformed configuration), one panel per (results file, step), PNG output.
 //
-// Each point is drawn as a square of side point_size * d (2D, flat colours: the pixel
-// colour is exactly the colour map's entry) or a cube (3D, lit). One colour map and one
+// Each point is drawn as a rectangle (2D, flat colours: the pixel colour is exactly the
+// colour map's entry) or a cube of side point_size * d (3D, lit). In 2D the rectangle
+// of point i reaches, along each axis and on each side, half-way to its lattice
+// neighbour there when the bond to it is intact (in the drawn, possibly magnified
+// deformed configuration), and d/2 otherwise (no neighbour, or the bond is broken):
+// rows pulled apart by a magnified elastic stretch stay closed, a crack opens as a gap.
+// Both half-widths are multiplied by point_size; in the reference configuration every
+// rectangle is the square of side point_size * d. One colour map and one
 // range for all panels; the colour bar at the right is titled "<field> [<unit>]"; panels
 // are labelled "(a) t = ... s", "(b) ..." when there are several, "t = ... s" otherwise.
 // 3D views: a camera (azimuth/elevation about the model centre, zoom), a threshold on any
@@ -21,6 +27,15 @@
 #include "core/types.hpp"
 
 namespace ppm::post {
+
+/// A polyline drawn over every 2D panel (crack paths), world coordinates [m] of the
+/// drawn configuration, in front of the points.
+struct Overlay {
+  std::vector<std::array<double, 3>> vertices;
+  std::array<double, 3> color{0.0, 0.0, 0.0};  ///< RGB 0..1
+  double width = 3.0;                          ///< line width [px]
+  std::string label;  ///< legend entry (drawn in `color` at the panel's top right)
+};
 
 struct RenderOptions {
   std::vector<std::string> results;  ///< one or more results.h5 files (>= 1)
@@ -46,6 +61,7 @@ struct RenderOptions {
   double threshold_max = std::numeric_limits<double>::infinity();
   std::optional<std::array<double, 6>> clip;  ///< origin, normal: removes (x-o).n > 0
   bool force_xvfb = false;                    ///< start a private Xvfb even when $DISPLAY works
+  std::vector<Overlay> overlays;              ///< 2D only; polylines on every panel
 };
 
 /// Where a panel's model landed in the image (display pixels, origin bottom-left as

@@ -69,6 +69,12 @@ std::vector<double> column_of(const io::History& h, const std::string& column,
     return out;
   }
   auto it = h.scalars.find(column);
+  if (it == h.scalars.end() && column == "step") {
+    // The time-step number of each history row (1, 2, ...), when no column is named so.
+    std::vector<double> out(h.rows());
+    for (Index k = 0; k < h.rows(); ++k) out[k] = static_cast<double>(k + 1);
+    return out;
+  }
   if (it == h.scalars.end())
     throw InputError(file,
                      "/history/" + column + ": no such column (columns: " + available(h) + ")");

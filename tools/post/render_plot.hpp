@@ -3,7 +3,8 @@
 // polygons, dependency-notes.md) or as PNG. Axes are titled "<column> [<unit>]".
 //
 // Column names: any scalar history column ("time", "dissipated_energy_total",
-// "mean_displacement_top_y", ...) or "reaction/<set>:<c>" with c = 0/1/2 or x/y/z.
+// "mean_displacement_top_y", ...), "reaction/<set>:<c>" with c = 0/1/2 or x/y/z, or
+// "step": the time-step number of each row (1, 2, ...).
 #pragma once
 
 #include <string>

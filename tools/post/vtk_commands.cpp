@@ -9,6 +9,7 @@
 #include "io/results_file.hpp"
 #include "post/render_figure.hpp"
 #include "post/render_plot.hpp"
+#include "post/report.hpp"
 #include "post/vtk_export.hpp"
 
 namespace ppm::post {
@@ -152,6 +153,24 @@ Command add_plot(CLI::App& app) {
           }};
 }
 
+Command add_report(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "report",
+      "one page per run (report.md + report.html) with the field maps, load curve, "
+      "dissipation, history plots and the key numbers, rendered off-screen");
+  auto o = std::make_shared<ReportOptions>();
+  sub->add_option("results", o->results, "results.h5")->required();
+  sub->add_option("-o,--output", o->output_dir, "output folder (created when missing)")->required();
+  sub->add_flag("--deformed", o->deformed, "field maps on the deformed configuration");
+  sub->add_option("--scale", o->scale, "displacement magnification (the paper uses 50)")
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--xvfb", o->force_xvfb, "always render in a private Xvfb");
+  return {sub, [o]() {
+            write_report(*o);
+            return 0;
+          }};
+}
+
 }  // namespace
 
 std::vector<Command> add_vtk_commands(CLI::App& app) {
@@ -159,6 +178,7 @@ std::vector<Command> add_vtk_commands(CLI::App& app) {
   out.push_back(add_vtk(app));
   out.push_back(add_render(app));
   out.push_back(add_plot(app));
+  out.push_back(add_report(app));
   return out;
 }
 

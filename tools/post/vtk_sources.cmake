@@ -8,9 +8,10 @@ add_library(ppm_post_vtk OBJECT
   ${_ppm_post_vtk_dir}/render_display.cpp
   ${_ppm_post_vtk_dir}/render_fields.cpp
   ${_ppm_post_vtk_dir}/render_figure.cpp
-  ${_ppm_post_vtk_dir}/render_plot.cpp)
+  ${_ppm_post_vtk_dir}/render_plot.cpp
+  ${_ppm_post_vtk_dir}/report.cpp)
 target_include_directories(ppm_post_vtk PUBLIC ${_ppm_post_vtk_dir}/..)
-target_link_libraries(ppm_post_vtk PUBLIC ppm_cli ppm::io spdlog::spdlog CLI11::CLI11
+target_link_libraries(ppm_post_vtk PUBLIC ppm_cli ppm_post_core ppm::io spdlog::spdlog CLI11::CLI11
                                           ${VTK_LIBRARIES} X11::X11)
 # Object factories (OpenGL render window, FreeType text, GL2PS) are registered in the
 # translation units that include VTK headers: autoinit goes on the object library.
