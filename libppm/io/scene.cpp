@@ -1070,7 +1070,8 @@ const Schema<SolverSpec>& solver_schema() {
                                                    {"cholmod", LinearSolverChoice::cholmod},
                                                    {"umfpack", LinearSolverChoice::umfpack},
                                                    {"cg", LinearSolverChoice::cg},
-                                                   {"gmres", LinearSolverChoice::gmres}}),
+                                                   {"gmres", LinearSolverChoice::gmres},
+                                                   {"pcg_bond", LinearSolverChoice::pcg_bond}}),
       number<SolverSpec>("linear_rtol", [](auto& t) -> auto& { return t.linear_rtol; },
                          {.check = in_range(0, 1, false, false)}),
       section<SolverSpec>(

@@ -173,7 +173,7 @@ struct TimeSpec {
   int max_staggered = 50;
 };
 
-enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres };
+enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
 
 struct SolverSpec {
   double rtol = 1e-6;        ///< Newton relative tolerance

@@ -3,6 +3,7 @@
 
 #include "core/error.hpp"
 #include "linalg/linear_solver_impl.hpp"
+#include "linalg/preconditioned_cg.hpp"
 
 namespace ppm::linalg {
 
@@ -20,8 +21,11 @@ std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& opti
     case LinearSolverKind::cg:
     case LinearSolverKind::gmres:
       return detail::make_iterative_solver(options);
+    case LinearSolverKind::pcg_bond:
+      return std::make_unique<BondPreconditionedCg>(options);
   }
-  throw InputError("", "linear solver: unknown kind (valid: cholmod, umfpack, cg, gmres)");
+  throw InputError("",
+                   "linear solver: unknown kind (valid: cholmod, umfpack, cg, gmres, pcg_bond)");
 }
 
 }  // namespace ppm::linalg

@@ -15,6 +15,10 @@ enum class LinearSolverKind {
   umfpack,  ///< sparse LU (general)
   cg,       ///< preconditioned conjugate gradients (SPD), Eigen
   gmres,    ///< preconditioned GMRES (general), Eigen
+  /// CG preconditioned by a caller-supplied SPD matrix factorized once by CHOLMOD (the
+  /// bond-based delta-stencil stiffness for 3D correspondence tangents, issue 8);
+  /// linalg/preconditioned_cg.hpp. Needs set_preconditioner_matrix() before factorize().
+  pcg_bond,
 };
 
 enum class Preconditioner { jacobi, ilu };

@@ -5,12 +5,22 @@
 // BLAS threads: the constructor sets OpenBLAS's thread count to options.threads (when
 // >= 1) through openblas_set_num_threads looked up with dlsym, so libppm has no hard
 // dependency on OpenBLAS (with reference BLAS the call is silently skipped). The
-// setting is process-wide, as OpenBLAS's own is.
+// setting is process-wide, as OpenBLAS's own is. OPENBLAS_NUM_THREADS in the
+// environment (a positive integer) wins over options.threads: it is how a user pins
+// the BLAS inside the direct solvers.
+//
+// Determinism (issue 9, item 2): with one BLAS thread the factorizations and solves
+// are bitwise reproducible and independent of the OpenMP thread count of our kernels.
+// OpenBLAS's multithreaded dpotrf/dtrsm/dgemm/dsyrk (CHOLMOD supernodes, UMFPACK
+// fronts) partition the blocks by thread count, so 1 and 2 BLAS threads round
+// differently (measured: displacements differ in the last bits from step 1 of a
+// cracking plate; fields agree to ~1e-14 relative). OPENBLAS_NUM_THREADS=1 removes it.
 #include <dlfcn.h>
 #include <suitesparse/cholmod.h>
 #include <suitesparse/umfpack.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <type_traits>
@@ -25,7 +35,18 @@ namespace {
 static_assert(std::is_same_v<SuiteSparse_long, Index>,
               "ppm::Index must be SuiteSparse_long to hand CSR arrays to SuiteSparse");
 
-void set_blas_threads(int threads) {
+/// OPENBLAS_NUM_THREADS when it is a positive integer, else `threads`.
+int blas_threads(int threads) {
+  if (const char* env = std::getenv("OPENBLAS_NUM_THREADS")) {
+    char* end = nullptr;
+    const long n = std::strtol(env, &end, 10);
+    if (end != env && *end == '\0' && n >= 1 && n <= 4096) return static_cast<int>(n);
+  }
+  return threads;
+}
+
+void set_blas_threads(int requested) {
+  const int threads = blas_threads(requested);
   if (threads < 1) return;
   using SetThreads = void (*)(int);
   if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))

@@ -29,6 +29,14 @@ namespace ppm::physics {
 
 namespace {
 
+/// Records the smallest failing index, so that the point named in an error does not
+/// depend on the thread count or schedule (integer atomic; issue 9, item 2).
+inline void store_min(std::atomic<Index>& bad, Index i) {
+  Index cur = bad.load();
+  while ((cur < 0 || i < cur) && !bad.compare_exchange_weak(cur, i)) {
+  }
+}
+
 inline int thread_id() {
 #ifdef _OPENMP
   return omp_get_thread_num();
@@ -322,7 +330,7 @@ void Flow::Impl::evaluate(const double* p) const {
   for (Index i = 0; i < n; ++i) {
     const MaterialConstants& m = mats[mat_of[i]];
     const double pi = p[i];
-    if (!std::isfinite(pi)) bad.store(i);
+    if (!std::isfinite(pi)) store_min(bad, i);
     if (!m.saturated) {
       const material::RetentionState rs = material::evaluate(m.retention, pi);
       sat[i] = rs.saturation;

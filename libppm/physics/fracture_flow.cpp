@@ -25,6 +25,14 @@ namespace ppm::physics {
 
 namespace {
 
+/// Records the smallest failing index, so that the point named in an error does not
+/// depend on the thread count or schedule (integer atomic; issue 9, item 2).
+inline void store_min(std::atomic<Index>& bad, Index i) {
+  Index cur = bad.load();
+  while ((cur < 0 || i < cur) && !bad.compare_exchange_weak(cur, i)) {
+  }
+}
+
 inline int thread_id() {
 #ifdef _OPENMP
   return omp_get_thread_num();
@@ -413,7 +421,7 @@ void FractureFlow::Impl::evaluate(const double* pfv) const {
     const Index i = fpts[f];
     const Constants& m = mat(i);
     const double pi = pfv[f];
-    if (!std::isfinite(pi)) bad.store(f);
+    if (!std::isfinite(pi)) store_min(bad, f);
     double kr = 1.0, dkr = 0.0;
     if (!m.saturated) {
       const material::RetentionState rs = material::evaluate(m.retention, pi);

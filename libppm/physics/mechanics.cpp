@@ -79,6 +79,14 @@ struct MaterialConstants {
   double p0 = 0.0;                 ///< tr(sigma0) / dim
 };
 
+/// Records the smallest failing index, so that the point named in an error does not
+/// depend on the thread count or schedule (integer atomic; issue 9, item 2).
+inline void store_min(std::atomic<Index>& bad, Index i) {
+  Index cur = bad.load();
+  while ((cur < 0 || i < cur) && !bad.compare_exchange_weak(cur, i)) {
+  }
+}
+
 inline int thread_id() {
 #ifdef _OPENMP
   return omp_get_thread_num();
@@ -588,7 +596,7 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
         compute_f<D>(i, u, f);
         const bool water = sp[i] != 0.0;
         if (!neo_hookean_law<D>(m, f, sp[i], p, a, nullptr, w, water ? aw : nullptr)) {
-          bad.store(i);
+          store_min(bad, i);
           std::fill(p, p + D2, 0.0);
           if (a) std::fill(a, a + D4, 0.0);
         }
@@ -771,7 +779,7 @@ void Mechanics::Impl::energy(const double* u, double* w) const {
         if (kind[i] == Kind::small) {
           small_strain_law<D>(m, f, p, nullptr, &wi);
         } else if (!neo_hookean_law<D>(m, f, 0.0, p, nullptr, &wi, nullptr, nullptr)) {
-          bad.store(i);
+          store_min(bad, i);
         }
         double ws = 0.0;
         const double s = stab[i];

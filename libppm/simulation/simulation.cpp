@@ -11,6 +11,8 @@
 
 #include "core/error.hpp"
 #include "linalg/linear_solver.hpp"
+#include "linalg/preconditioned_cg.hpp"
+#include "physics/bond_stiffness.hpp"
 #include "physics/flow.hpp"
 #include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
@@ -236,6 +238,21 @@ struct Simulation::Impl {
   std::unique_ptr<solver::Newton> newton;
   bool inertia = false;
   bool fracture = false;
+  bool rigid = false;  // flow only on a rigid skeleton: no displacement unknowns (design §7)
+  // pcg_bond: the bond-based delta-stencil stiffness that preconditions CG (issue 8).
+  std::vector<double> micro;
+  linalg::CsrMatrix bond_k;
+  void update_preconditioner() {
+    if (micro.empty()) return;
+    discretization::FamilyOptions fo;
+    fo.horizon_ratio = model.horizon / model.points.spacing;
+    fo.periodic = model.periodic;
+    fo.period = model.period;
+    physics::bond_stiffness(model.points, model.family, fo, broken, micro, bond_k,
+                            mech_threads);
+    linalg::set_preconditioner_matrix(*linear, bond_k);
+  }
+  int mech_threads = 1;
   bool tensile_rule = true;
 
   // State at t_n.
@@ -317,10 +334,11 @@ struct Simulation::Impl {
     n_dofs = n_points * dim;
     n_bonds = m.family.num_bonds();
     fluid = s.physics.fluid != io::FluidPhysics::none;
-    if (s.physics.rigid_skeleton)
-      throw InputError({Diagnostic{s.file, 0, 0, "physics.rigid_skeleton",
-                                   "flow-only scenes on a rigid skeleton are not wired into "
-                                   "ppm-solve yet (the flow operator supports them)"}});
+    rigid = s.physics.rigid_skeleton;
+    if (rigid && s.physics.fracture_flow)
+      throw InputError({Diagnostic{s.file, 0, 0, "physics.fracture_flow",
+                                   "fracture flow needs a deforming skeleton (apertures come "
+                                   "from displacements); not with rigid_skeleton"}});
     inertia = s.physics.inertia;
     gravity = s.physics.gravity;
 
@@ -342,6 +360,7 @@ struct Simulation::Impl {
     mo.family.periodic = m.periodic;
     mo.family.period = m.period;
     mo.threads = threads;
+    mech_threads = threads;
     mech = std::make_unique<physics::Mechanics>(m.points, m.family, mats, m.points.region, mo);
 
     // State.
@@ -423,7 +442,7 @@ struct Simulation::Impl {
       }
     }
     // Diagonal for eliminated rows: the mean diagonal of the tangent at u = 0.
-    {
+    if (!rigid) {
       linalg::CsrMatrix k = mech->tangent_pattern();
       mech->tangent(u, physics::WaterLoad{}, k);
       double s_diag = 0.0;
@@ -434,8 +453,22 @@ struct Simulation::Impl {
     linalg::LinearSolverOptions lo;
     lo.rtol = s.solver.linear_rtol;
     lo.threads = threads;
+    // auto: CHOLMOD reads one triangle, so it needs a symmetric tangent. With water the
+    // mechanical tangent is non-symmetric when the water kernel (omega on every bond,
+    // W = J F^-T) differs from the strain gradient (rho omega, intact bonds) that the
+    // undrained slope multiplies, or from the skeleton's own kernel: an undrained split
+    // with cut or breakable bonds, or finite-strain / ordinary points. Then UMFPACK (a
+    // pre-cracked saturated plate is "not positive definite" under CHOLMOD).
+    bool precut = false;
+    for (const auto c : m.family.precut) precut = precut || c != 0;
+    const bool coupled_nonsymmetric =
+        fluid && !rigid && (s.physics.split == io::SplitScheme::undrained || nonlinear) &&
+        (fracture || precut || nonlinear);
     switch (s.solver.linear) {
       case io::LinearSolverChoice::automatic:
+        lo.kind = coupled_nonsymmetric ? linalg::LinearSolverKind::umfpack
+                                       : linalg::LinearSolverKind::cholmod;
+        break;
       case io::LinearSolverChoice::cholmod:
         lo.kind = linalg::LinearSolverKind::cholmod;
         break;
@@ -448,10 +481,23 @@ struct Simulation::Impl {
       case io::LinearSolverChoice::gmres:
         lo.kind = linalg::LinearSolverKind::gmres;
         break;
+      case io::LinearSolverChoice::pcg_bond:
+        lo.kind = linalg::LinearSolverKind::pcg_bond;
+        break;
     }
-    // Non-symmetric tangents (ordinary model at finite rotation, neo-Hookean away from
-    // equilibrium) are still symmetric here: all models are hyperelastic. Keep CHOLMOD.
+    // Dry tangents are symmetric (all models are hyperelastic): CHOLMOD.
     linear = linalg::make_linear_solver(lo);
+    if (lo.kind == linalg::LinearSolverKind::pcg_bond) {
+      micro.assign(n_points, 0.0);
+      for (Index i = 0; i < n_points; ++i) {
+        const auto& mod = std::visit([](const auto& mm) -> const material::ElasticModuli& {
+          return mm.moduli;
+        }, s.materials[m.points.region[i]].model);
+        micro[i] = material::micromodulus(mod, dim, m.horizon);
+      }
+      bond_k = physics::bond_stiffness_pattern(m.points, m.family);
+      update_preconditioner();
+    }
     solver::NewtonOptions no;
     no.rtol = s.solver.rtol;
     no.max_iterations = s.solver.max_iterations;
@@ -460,13 +506,15 @@ struct Simulation::Impl {
 
     if (fluid) setup_flow(threads, mo.family);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
-    if (!inertia) freeze_isolated_points();
+    if (!inertia && !rigid) freeze_isolated_points();
     evaluate_external(0.0, f_ext_n);
-    e_stored = mech->stored_energy(u);
+    if (!rigid) e_stored = mech->stored_energy(u);
 
     layout.points = n_points;
-    layout.displacement_unknowns = n_dofs;
-    layout.stages.push_back(inertia ? "mechanics (implicit Newmark)" : "mechanics (quasi-static)");
+    layout.displacement_unknowns = rigid ? 0 : n_dofs;
+    layout.stages.push_back(rigid     ? "rigid skeleton (flow only)"
+                            : inertia ? "mechanics (implicit Newmark)"
+                                      : "mechanics (quasi-static)");
     if (fracture)
       layout.stages.push_back("bond breakage (energy, " +
                               std::string(tensile_rule ? "tensile" : "paper") + " rule)");
@@ -894,7 +942,28 @@ struct Simulation::Impl {
     return 1e-10 * std::max(ref, k_scale);
   }
 
+  /// A step of a flow-only scene (rigid skeleton): no volume change, the flow stage only.
+  bool advance_rigid(double dt, std::string* why) {
+    const auto t0 = Clock::now();
+    const double t1 = t + dt;
+    std::fill(comp.begin(), comp.end(), 0.0);  // nothing relaxes
+    p_tilde = p;                                // initial guess
+    for (const auto& pc : pressure_bc) p_tilde[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+    std::fill(deps.begin(), deps.end(), 0.0);
+    if (!flow_stage(dt, t1, why)) return false;
+    commit_flow(dt);
+    t = t1;
+    StepReport rep;
+    rep.newton_iterations_flow = flow_iterations;
+    rep.time = t;
+    rep.dt = dt;
+    rep.wall_seconds = seconds_since(t0);
+    last = rep;
+    return true;
+  }
+
   bool advance(double dt, std::string* why) {
+    if (rigid) return advance_rigid(dt, why);
     const auto t0 = Clock::now();
     const double t1 = t + dt;
     StepReport rep;
@@ -907,7 +976,16 @@ struct Simulation::Impl {
     no.atol = absolute_floor();
     newton->set_options(no);
 
-    if (fluid) begin_flow_step(dt, t1);
+    if (fluid) {
+      // A non-positive storage (porosity driven to zero by a runaway step) rejects the
+      // step, so the controller cuts it back instead of aborting the run.
+      try {
+        begin_flow_step(dt, t1);
+      } catch (const NumericalError& e) {
+        if (why) *why = std::string("flow predictor at t = ") + std::to_string(t1) + ": " + e.what();
+        return false;
+      }
+    }
     std::vector<std::uint8_t> broken_start;
     const bool staggered = scene.time.staggered && fracture;
     if (fracture) broken_start = broken;
@@ -916,6 +994,7 @@ struct Simulation::Impl {
         broken = broken_start;
         std::fill(newly.begin(), newly.end(), 0);
         mech->update_bonds(broken);
+        update_preconditioner();
         system->bump_version();
         if (fluid) flow->update_bonds(broken);
         if (ff) {
@@ -955,6 +1034,7 @@ struct Simulation::Impl {
       if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
       rep.staggered_solves++;
       mech->update_bonds(broken);
+      update_preconditioner();
       system->bump_version();
     }
     if (fluid) {
@@ -1010,6 +1090,7 @@ struct Simulation::Impl {
     t = t1;
     if (fracture && new_total > 0) {
       mech->update_bonds(broken);
+      update_preconditioner();
       system->bump_version();
       if (!inertia) freeze_isolated_points();
     }
@@ -1289,6 +1370,7 @@ struct Simulation::Impl {
     level = static_cast<int>(scalar("level"));
     successes_at_level = static_cast<int>(scalar("successes_at_level"));
     mech->update_bonds(broken);
+    update_preconditioner();
     system->bump_version();
     newton->invalidate();
     if (!inertia) freeze_isolated_points();
@@ -1473,6 +1555,17 @@ RunSummary Simulation::run(const RunOptions& options) {
                std::to_string(s.layout.fracture_pressure_unknowns) +
                " fracture pressure; points: " + std::to_string(s.n_points) +
                ", bonds: " + std::to_string(s.n_bonds));
+  // Degenerate points (design §6.1): reported at the start and whenever their number grows.
+  auto degenerate_count = [&]() -> Index {
+    return s.rigid ? 0 : static_cast<Index>(s.mech->degenerate_points().points.size());
+  };
+  auto warn_degenerate = [&](Index count) {
+    obs.on_warning(std::to_string(count) +
+                   " points have a degenerate shape tensor (too few unbroken or non-coplanar "
+                   "bonds): bond-based springs replace their correspondence part");
+  };
+  Index degenerate_reported = degenerate_count();
+  if (degenerate_reported > 0) warn_degenerate(degenerate_reported);
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
@@ -1550,6 +1643,9 @@ RunSummary Simulation::run(const RunOptions& options) {
     }
     StepReport rep = s.last;
     rep.cutbacks = level;
+    rep.degenerate_points = degenerate_count();
+    if (rep.degenerate_points > degenerate_reported) warn_degenerate(rep.degenerate_points);
+    degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) {
       ++s.step;

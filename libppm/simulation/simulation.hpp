@@ -32,6 +32,9 @@ struct StepReport {
   int coupling_iterations = 0;  ///< extra mechanics + flow passes (fixed_stress split)
   Index new_broken_bonds = 0;
   Index broken_bonds = 0;  ///< bonds broken during the run so far (pre-cut excluded)
+  /// Points whose shape tensor is degenerate after this step (too few unbroken or
+  /// non-coplanar bonds): bond-based springs replace their correspondence part (design §6.1).
+  Index degenerate_points = 0;
   double residual = 0.0;
   double wall_seconds = 0.0;
 };

@@ -1,5 +1,10 @@
 ppm_add_test(test_simulation SOURCES test_model_builder.cpp test_simulation.cpp
              LIBS ppm::simulation LABELS unit verification)
+# Bitwise-identical runs for 1 and 2 threads (issue 9, item 2).
+ppm_add_test(test_threads SOURCES test_threads.cpp LIBS ppm::simulation LABELS regression)
 # Fracture flow in the time loop (issue 4, item 4).
 ppm_add_test(test_fracture_flow_run SOURCES test_fracture_flow_run.cpp LIBS ppm::simulation
+             LABELS unit verification)
+# Solver paths: pcg_bond against CHOLMOD on a cracked 3D block (issue 8).
+ppm_add_test(test_solver_paths SOURCES test_solver_paths.cpp LIBS ppm::simulation
              LABELS unit verification)

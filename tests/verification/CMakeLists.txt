@@ -5,3 +5,8 @@ ppm_add_test(test_verification_mechanics SOURCES test_manufactured.cpp test_simi
              LIBS ppm::simulation LABELS verification)
 ppm_add_test(test_verification_long SOURCES test_manufactured_3d.cpp test_fracture_energy.cpp
              LIBS ppm::simulation LABELS long TIMEOUT 600)
+ppm_add_test(test_verification_lefm SOURCES test_lefm.cpp LIBS ppm::simulation
+             LABELS verification long TIMEOUT 600)
+# Gardner infiltration on a rigid skeleton (issue 4; long: ~7,000 unknowns, ~200 steps).
+ppm_add_test(test_verification_infiltration SOURCES test_infiltration.cpp LIBS ppm::simulation
+             LABELS verification long TIMEOUT 900)

@@ -1,7 +1,8 @@
 // Fracture energy in steady crack growth (issue 3): a long strip with an edge pre-crack
 // on its mid-line, opened by prescribed displacements +-Delta/2 of its long edges
-// (u_x = 0 there). Once G = M (Delta/H)^2 H / 2 (M = K + 4G/3, uniaxial plane strain)
-// reaches the toughness, the crack runs along the strip at fixed Delta; the dissipation
+// (u_x = 0 there). Once the energy released per unit crack advance, G(Delta) (about
+// M Delta^2 / (2 H), M = K + 4G/3, uniaxial plane strain; exact form below), reaches the
+// toughness, the crack runs along the strip at fixed Delta; the dissipation
 // D = W_ext - E(u, rho) per unit new crack length (unit thickness) must equal G_c with the
 // lattice-calibrated w_cr, measured as the slope of D against the crack tip position in
 // the steady part of the run.
@@ -22,6 +23,7 @@ constexpr double kBulk = 1.0e9, kShear = 0.6e9, kGc = 1.0;
 struct StripResult {
   double d_per_length = 0.0;      ///< slope of W_ext - E against the tip position [J/m^2]
   double bonds_per_length = 0.0;  ///< slope of the sum of w V V of broken bonds [J/m^2]
+  double drive = 0.0;             ///< mean G(Delta) / G_c over the samples (the running load)
   double seconds = 0.0;
   Index points = 0;
   int samples = 0;
@@ -45,7 +47,13 @@ StripResult run_strip(int m) {
   const int rows = 8 * m, cols = 4 * rows;
   const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, row = 1.01 * d;
   const double mod = kBulk + 4.0 * kShear / 3.0;
-  const double delta_c = std::sqrt(2.0 * kGc * h / mod);  // continuum critical opening
+  // Critical opening of this lattice: the prescribed rows are the outermost rows of cell
+  // centres, y = d/2 and h - d/2, so the strip ahead of the crack carries the uniaxial
+  // strain Delta / ((rows - 1) d) over rows * d of material (affine fields are exact), and
+  // G(Delta) = M Delta^2 rows d / (2 ((rows - 1) d)^2) per unit crack length, not
+  // M Delta^2 / (2 h): (24/23)^2 = 1.089 more at m = 3.
+  const double span = (rows - 1) * d;
+  const double delta_c = span * std::sqrt(2.0 * kGc / (mod * h));
   const std::string yaml =
       "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: " + point(l, h) +
       "}}\n  spacing: " + num(d) + "\n  horizon_ratio: " + std::to_string(m) +
@@ -83,6 +91,7 @@ StripResult run_strip(int m) {
   while (sim.broken_bond_count() == 0 && sim.time() < 2.0) EXPECT_TRUE(sim.advance(0.005));
   std::cout << "strip m = " << m << ": first breakage at Delta / Delta_c = " << sim.time() << "\n";
   std::vector<double> xs, ds, ws;
+  double drive = 0.0;
   for (int k = 0; k < 20 * cols && tip() < l - 2 * m * d; ++k) {
     // Keep loading slowly until the crack runs on its own.
     const Index before = sim.broken_bond_count();
@@ -92,6 +101,7 @@ StripResult run_strip(int m) {
       xs.push_back(x);
       ds.push_back(sim.external_work() - sim.stored_energy());
       ws.push_back(sim.dissipated_energy_total());
+      drive += sim.time() * sim.time();  // G(Delta) / G_c at this sample
     }
   }
   StripResult res;
@@ -99,6 +109,7 @@ StripResult run_strip(int m) {
   if (xs.size() >= 3) {
     res.d_per_length = slope(xs, ds);
     res.bonds_per_length = slope(xs, ws);
+    res.drive = drive / static_cast<double>(xs.size());
   }
   res.points = pts.size();
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -107,18 +118,28 @@ StripResult run_strip(int m) {
   return res;
 }
 
-// Measured (Release): m = 3: the crack runs at Delta / Delta_c = 1.074-1.098 (lattice
-// trapping), D / (G_c da) = 1.232, sum w V V / (G_c da) = 1.085; m = 4: D / (G_c da) =
-// 1.133, sum w V V / (G_c da) = 1.048. D exceeds the bond sum by the elastic energy lost
-// when bonds snap. At m = 3 the issue's 15 % on D is NOT met (23 %): asserted with a
-// 25 % band and reported; the 15 % holds for the bond sum at both m and for D at m = 4.
+// Measured (Release, critical opening of the lattice as above): m = 3: first breakage at
+// G = 0.85 G_c, the crack runs at a mean G(Delta) = 1.258 G_c, D / (G_c da) = 1.233,
+// sum w V V / (G_c da) = 1.085; m = 4: first breakage at 0.72 G_c, runs at 1.172 G_c,
+// D / (G_c da) = 1.133, sum w V V / (G_c da) = 1.048. D equals the running load G(Delta)
+// (which does not depend on the crack-front definition) to 2-3 %: the energy audit and
+// the slope are right and D is what the lattice dissipates. At m = 3 the calibration is
+// not the cause either: the lattice count 18 d^3 equals the integral (2/3) delta^3, so
+// calibrate_on_lattice changes nothing. The excess is lattice trapping of the brittle
+// bond law: 8.5 % of G_c is bond energy above the line count (bonds overshoot w_cr
+// within a step, or break off the crack line), the other 15 % is elastic energy released
+// by the quasi-static relaxation after each bond snaps, booked in no bond; both shrink
+// with m. At m = 3 the issue's 15 % on D is therefore NOT met: D is asserted within 25 %
+// and against the running load within 5 %; the bond sum within 15 % at both m; D within
+// 15 % at m = 4.
 TEST(FractureEnergy, SteadyCrackGrowthM3) {
   const auto r = run_strip(3);
   std::cout << "strip m = 3: " << r.points << " points, " << r.samples
             << " samples, D / (G_c da) = " << r.d_per_length / kGc
-            << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc << " ("
-            << r.seconds << " s)\n";
+            << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc
+            << ", running load G(Delta) / G_c = " << r.drive << " (" << r.seconds << " s)\n";
   ASSERT_GE(r.samples, 5);
+  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.05);
   EXPECT_NEAR(r.d_per_length / kGc, 1.0, 0.25);
   EXPECT_NEAR(r.bonds_per_length / kGc, 1.0, 0.15);
 }
@@ -127,9 +148,10 @@ TEST(FractureEnergy, SteadyCrackGrowthM4) {
   const auto r = run_strip(4);
   std::cout << "strip m = 4: " << r.points << " points, " << r.samples
             << " samples, D / (G_c da) = " << r.d_per_length / kGc
-            << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc << " ("
-            << r.seconds << " s)\n";
+            << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc
+            << ", running load G(Delta) / G_c = " << r.drive << " (" << r.seconds << " s)\n";
   ASSERT_GE(r.samples, 5);
+  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.05);
   EXPECT_NEAR(r.d_per_length / kGc, 1.0, 0.15);
   EXPECT_NEAR(r.bonds_per_length / kGc, 1.0, 0.15);
 }

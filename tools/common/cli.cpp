@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -14,6 +15,18 @@
 
 namespace ppm::cli {
 
+namespace {
+/// Leaves the process after a failure without running atexit handlers: libhdf5 1.10's
+/// termination handler crashes (SIGSEGV in H5F__close_cb) on a file whose close failed,
+/// e.g. on a full disk. Every file of ours is closed by now (stack unwinding), and the
+/// log is flushed first.
+[[noreturn]] void exit_after_failure(ExitCode code) {
+  spdlog::default_logger()->flush();
+  std::fflush(nullptr);
+  std::_Exit(static_cast<int>(code));
+}
+}  // namespace
+
 int guarded_main(const char* tool, const std::function<int()>& body) {
   try {
     return body();
@@ -21,16 +34,16 @@ int guarded_main(const char* tool, const std::function<int()>& body) {
     for (const auto& d : e.diagnostics()) spdlog::error("{}", d.format());
     spdlog::error("{}: bad input ({} problem{}), nothing written", tool, e.diagnostics().size(),
                   e.diagnostics().size() == 1 ? "" : "s");
-    return static_cast<int>(ExitCode::bad_input);
+    exit_after_failure(ExitCode::bad_input);
   } catch (const NumericalError& e) {
     spdlog::error("{}: numerical failure: {}", tool, e.what());
-    return static_cast<int>(ExitCode::numerical_failure);
+    exit_after_failure(ExitCode::numerical_failure);
   } catch (const Error& e) {
     spdlog::error("{}: {}", tool, e.what());
-    return static_cast<int>(e.exit_code());
+    exit_after_failure(e.exit_code());
   } catch (const std::exception& e) {
     spdlog::error("{}: internal error: {}", tool, e.what());
-    return static_cast<int>(ExitCode::numerical_failure);
+    exit_after_failure(ExitCode::numerical_failure);
   }
 }
 
