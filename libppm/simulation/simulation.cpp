@@ -269,6 +269,7 @@ struct Simulation::Impl {
   std::vector<double> residual_n;    // [N*dim] residual (reactions) at t_n
   std::vector<double> omega_v;       // [nnz] omega * V_j (damage weights)
   double w_ext = 0.0;
+  double force_peak = 0.0;  // largest |reaction| or |external force| of the run [N]
   double e_stored = 0.0;
   double e_kin = 0.0;
   double d_total = 0.0;
@@ -937,9 +938,11 @@ struct Simulation::Impl {
     double ref = 0.0;
     for (Index i = 0; i < n_dofs; ++i) ref = std::max(ref, std::abs(residual_n[i]));
     for (Index i = 0; i < n_dofs; ++i) ref = std::max(ref, std::abs(f_ext_n[i]));
-    // Reference: the typical diagonal stiffness times a strain of 1e-8 times d.
+    // Reference: the typical diagonal stiffness times a strain of 1e-8 times d, and the
+    // largest force of the run so far: after a crack carries the load away the current
+    // reactions fall below the round-off of the internal forces built up earlier.
     const double k_scale = system->dirichlet_diagonal() * 1e-8 * model.points.spacing;
-    return 1e-10 * std::max(ref, k_scale);
+    return 1e-10 * std::max({ref, k_scale, force_peak});
   }
 
   /// A step of a flow-only scene (rigid skeleton): no volume change, the flow stage only.
@@ -1085,6 +1088,8 @@ struct Simulation::Impl {
     }
     u.swap(x);
     residual_n = r;
+    for (Index i = 0; i < n_dofs; ++i)
+      force_peak = std::max({force_peak, std::abs(r[i]), std::abs(f_ext[i])});
     if (fluid) commit_flow(dt);
     f_ext_n = f_ext;
     t = t1;
@@ -1280,6 +1285,7 @@ struct Simulation::Impl {
     c.scalars["time"] = t;
     c.scalars["step"] = static_cast<double>(step);
     c.scalars["external_work"] = w_ext;
+    c.scalars["force_peak"] = force_peak;
     c.scalars["stored_energy"] = e_stored;
     c.scalars["kinetic_energy"] = e_kin;
     c.scalars["dissipated_total"] = d_total;
@@ -1362,6 +1368,7 @@ struct Simulation::Impl {
     t = scalar("time");
     step = static_cast<Index>(scalar("step"));
     w_ext = scalar("external_work");
+    force_peak = scalar("force_peak");
     e_stored = scalar("stored_energy");
     e_kin = scalar("kinetic_energy");
     d_total = scalar("dissipated_total");

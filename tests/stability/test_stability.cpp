@@ -771,11 +771,8 @@ TEST(Stability, LoadStepBreakingTenPercentOfBondsAtOnce) {
   // 1.3e-10, while the absolute floor (1e-10 x the previous step's reactions) has collapsed
   // to ~1e-13: Newton stalls at 3.5e-9 = 2.5e-14 of the step-1 force (round-off of the
   // internal forces). With solver.newton.atol = 1e-8 the run completes.
-  cs.known_defect(
-      "Newton floor: after the load is carried away by fracture, 1e-10 x the previous step's "
-      "reactions falls below the internal forces' round-off; the holding step stalls at 3.5e-9 "
-      "(needs 1.3e-10); a floor from the run's largest reaction (kept in the checkpoint) or "
-      "from the internal-force magnitude would fix it");
+  // The floor now includes the run's largest force (fixed in simulation.cpp's
+  // absolute_floor, kept in the checkpoint as force_peak).
   try {
     // Rate chosen so that step 1 strains the plate well past the critical bond stretch.
     const auto text = cracking_plate(3, 2.0, "1.0e-4*min(t, 1)", 3, false);
