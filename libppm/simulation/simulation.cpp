@@ -1116,12 +1116,18 @@ struct Simulation::Impl {
   bool couple(double dt, double t1, StepReport& rep, std::string* why) {
     const double tol = scene.solver.coupling_rtol;
     double change = 0.0;
+    // Aitken's dynamic relaxation of the pressure the mechanics sees: with stiff water the
+    // plain iteration contracts by ~1 - K_p/M per pass on its slowest mode; the secant
+    // factor omega removes that mode (Irons & Tuck 1969).
+    std::vector<double> res(n_points), res_prev;
+    double omega = 1.0;
     for (int k = 1;; ++k) {
       double pmax = 0.0;
       change = 0.0;
       for (Index i = 0; i < n_points; ++i) {
         pmax = std::max({pmax, std::abs(p_new[i]), std::abs(p[i])});
-        change = std::max(change, std::abs(p_new[i] - p_tilde[i]));
+        res[i] = p_new[i] - p_tilde[i];
+        change = std::max(change, std::abs(res[i]));
       }
       // Fracture pressures count too; a fracture set that grew needs one more pass.
       bool same_set = true;
@@ -1135,19 +1141,30 @@ struct Simulation::Impl {
       const double scale = std::max({pmax, p_scale, 1e-300});
       if (same_set && change <= tol * scale) return true;
       if (k >= scene.solver.coupling_max_iterations) break;
-      base = p_new;  // slope is zero: the tangent is unchanged, only the load moves
+      if (!res_prev.empty()) {
+        double num = 0.0, den = 0.0;  // serial sums in point order (deterministic)
+        for (Index i = 0; i < n_points; ++i) {
+          const double dr = res[i] - res_prev[i];
+          num += res_prev[i] * dr;
+          den += dr * dr;
+        }
+        if (den > 0.0) omega = std::clamp(-omega * num / den, 0.05, 50.0);
+      }
+      res_prev = res;
+      for (Index i = 0; i < n_points; ++i) base[i] = p_tilde[i] + omega * res[i];
+      for (const auto& pc : pressure_bc) base[pc.dof] = p_tilde[pc.dof];
       if (ff) {
         pf_tilde = pf_new;  // the mechanics at the latest fracture pressure and set
         set_fracture_load();
       }
+      // The slope is zero: the tangent is unchanged, only the load moves.
       auto nr = newton->solve(*system, x);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.coupling_iterations++;
       if (!nr.converged) {
-        if (why)
-          *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
-                 " at t = " + std::to_string(t1) + ": " + nr.failure;
+        if (why) *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
+                        " at t = " + std::to_string(t1) + ": " + nr.failure;
         return false;
       }
       water_fn(x);

@@ -880,16 +880,17 @@ std::string known(const std::string& key, const std::string& split) {
       "undrained split: flow stage at the mechanical volume sees storage 1/M only, so stiff "
       "water drains ~400x too fast in the first step and consolidation lags "
       "(docs/numerics.md); fixed_stress is the split for this case";
-  // Fixed-stress split at small c dt / d^2 with stiff water: the pass-to-pass pressure
-  // change contracts by ~(1 - K_v/M) per pass where the local 1/K_p relaxation is wrong
-  // (next to the fixed base and the drained rows): dt = 1e-4 t_c, K_w = 2.2e9: 20.8 Pa
-  // (2e-3 p0) left after the default 50 passes; k = 1e-21: 0.06 Pa after 2000 passes.
+  // Fixed-stress split at small c dt / d^2 with stiff water. The plain pass-to-pass
+  // iteration contracted by ~(1 - K_v/M) where the local 1/K_p relaxation is wrong; with
+  // Aitken relaxation (simulation.cpp couple()) the K_w cases converge in 12-20 passes, and
+  // what remains is accuracy: the first step's interior is 1.07 % off p0 (criterion 1 %),
+  // the point below the drained rows reaches 1.98 p0 at dt = 1e-4 t_c (a front
+  // sqrt(c dt) = 0.28 d narrower than delta), and k = 1e-21 still has 10.7 Pa left after 50.
   const std::string coupling_stall =
-      "fixed_stress split: the coupling iteration stalls for c dt/d^2 << 1 with M >> K_p "
-      "(pressure change 2e-3 p0 after the default 50 passes; contraction ~1 - K_p/M where "
-      "the local 1/K_p relaxation is wrong; given 3000 passes it converges in 179, and the "
-      "point below the drained rows then reaches 1.98 p0: a front sqrt(c dt) = 0.28 d "
-      "narrower than delta)";
+      "fixed_stress split at c dt/d^2 << 1 with M >> K_p: converged (Aitken), but the first "
+      "step's interior is 1.07 % off p0 and, at dt = 1e-4 t_c, the point below the drained "
+      "rows reaches 1.98 p0 (a front 0.28 d wide, narrower than delta); at k = 1e-21 the "
+      "coupling still leaves 10.7 Pa after the default 50 passes";
   if (split == "undrained") {
     if (key == "k1e-21")
       return "undrained split: the undrained stiffness M = 400 K_v on the nonlocal volume "
