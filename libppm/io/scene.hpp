@@ -80,11 +80,11 @@ enum class RetentionModel { van_genuchten, gardner };
 
 struct RetentionSpec {
   RetentionModel model = RetentionModel::van_genuchten;
-  double n = 2.0;               ///< van Genuchten n (> 1)
-  double air_entry = 1.0e4;     ///< s_a [Pa]
+  double n = 2.0;            ///< van Genuchten n (> 1)
+  double air_entry = 1.0e4;  ///< s_a [Pa]
   double residual_saturation = 0.0;
   double saturated_saturation = 1.0;
-  double gardner_alpha = 0.0;   ///< alpha_p [1/Pa] (Gardner)
+  double gardner_alpha = 0.0;  ///< alpha_p [1/Pa] (Gardner)
 };
 
 struct FluidSpec {
@@ -100,9 +100,9 @@ enum class BreakageRule { tensile, paper };  ///< design §6.2
 enum class CriticalEnergySource { energy_release_rate, toughness };
 
 struct FractureSpec {
-  double energy_release_rate = 0.0;  ///< G_c [J/m^2]
-  double toughness = 0.0;            ///< K_Ic [Pa sqrt(m)] (alternative to G_c, (41)-(42))
-  bool calibrate_on_lattice = false; ///< scale w_cr by the lattice count (§6.2)
+  double energy_release_rate = 0.0;   ///< G_c [J/m^2]
+  double toughness = 0.0;             ///< K_Ic [Pa sqrt(m)] (alternative to G_c, (41)-(42))
+  bool calibrate_on_lattice = false;  ///< scale w_cr by the lattice count (§6.2)
   BreakageRule rule = BreakageRule::tensile;
   std::optional<double> damage_threshold;  ///< phi_cr; default phi_cr(m) (§6.2)
 };
@@ -138,14 +138,14 @@ struct PhysicsSpec {
   bool inertia = false;
   bool rigid_skeleton = false;  ///< flow only, no displacement unknowns
   SplitScheme split = SplitScheme::undrained;
-  Vec3 gravity{0, 0, 0};        ///< [m/s^2]
+  Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 
 struct InitialSpec {
-  double effective_stress = 0.0;  ///< isotropic sigma'_0 [Pa] (tension positive)
-  double pore_pressure = 0.0;     ///< p_w0 [Pa]
-  std::optional<double> suction;  ///< s_0 [Pa]; sets p_w0 = -s_0
-  bool zero_total_stress = false; ///< derive sigma'_0 = -S(s_0) s_0 (§6.3)
+  double effective_stress = 0.0;   ///< isotropic sigma'_0 [Pa] (tension positive)
+  double pore_pressure = 0.0;      ///< p_w0 [Pa]
+  std::optional<double> suction;   ///< s_0 [Pa]; sets p_w0 = -s_0
+  bool zero_total_stress = false;  ///< derive sigma'_0 = -S(s_0) s_0 (§6.3)
 };
 
 // ---------------------------------------------------------------- boundary conditions
@@ -156,16 +156,16 @@ struct BoundaryConditionSpec {
   std::array<std::optional<Expression>, 3> displacement;
   /// Prescribed force density per component [N/m^3].
   std::array<std::optional<Expression>, 3> force_density;
-  std::optional<Expression> pressure;     ///< Dirichlet water pressure [Pa]
-  std::optional<Expression> water_flux;   ///< [kg/(m^3 s)] through a layer, inflow positive
+  std::optional<Expression> pressure;    ///< Dirichlet water pressure [Pa]
+  std::optional<Expression> water_flux;  ///< [kg/(m^3 s)] through a layer, inflow positive
   std::optional<Expression> fracture_pressure;
   SourceLocation where;
 };
 
 // ---------------------------------------------------------------- time, solver, output
 struct TimeSpec {
-  double end = 1.0;   ///< [s]
-  double step = 1.0;  ///< Delta t [s]
+  double end = 1.0;                 ///< [s]
+  double step = 1.0;                ///< Delta t [s]
   double beta1 = 0.6, beta2 = 0.6;  ///< Newmark (63)-(65), beta1 >= beta2 >= 0.5
   double beta3 = 1.0;               ///< pressure rule, >= 0.5
   int max_cutbacks = 6;             ///< halvings of a failing step
@@ -176,26 +176,34 @@ struct TimeSpec {
 enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
 
 struct SolverSpec {
-  double rtol = 1e-6;        ///< Newton relative tolerance
-  double atol = 0.0;         ///< absolute floor; 0 -> 1e-10 * reference residual scale
+  double rtol = 1e-6;  ///< Newton relative tolerance
+  double atol = 0.0;   ///< absolute floor; 0 -> 1e-10 * reference residual scale
   int max_iterations = 25;
   bool line_search = true;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   double linear_rtol = 1e-10;
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
-  int threads = 0;           ///< 0 -> all cores
+  int threads = 0;                   ///< 0 -> all cores
 };
 
 enum class FieldName {
-  displacement, velocity, pressure, fracture_pressure, damage, saturation,
-  dissipated_energy, aperture, broken, stress
+  displacement,
+  velocity,
+  pressure,
+  fracture_pressure,
+  damage,
+  saturation,
+  dissipated_energy,
+  aperture,
+  broken,
+  stress
 };
 
 struct OutputSpec {
   int every = 1;  ///< write a step every N time steps (the last one always)
   std::vector<FieldName> fields;
-  int checkpoint_every = 0;      ///< steps; 0 -> only at the end
+  int checkpoint_every = 0;  ///< steps; 0 -> only at the end
   double checkpoint_minutes = 10.0;
 };
 

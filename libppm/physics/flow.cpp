@@ -760,10 +760,11 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
     const double src = step.source_n.empty() ? 0.0 : step.source_n[i];
     const double sn = m.sat[i];
     slope[i] = -sn / storage;
-    base[i] = step.pressure_n[i] +
-              (sn * (1.0 - b3) * dt * vdn - (step.explicit_flow ? b3 * dt * (m.div[i] - src) : 0.0)) /
-                  storage +
-              (1.0 - b3) * dt * pdn;
+    base[i] =
+        step.pressure_n[i] +
+        (sn * (1.0 - b3) * dt * vdn - (step.explicit_flow ? b3 * dt * (m.div[i] - src) : 0.0)) /
+            storage +
+        (1.0 - b3) * dt * pdn;
   }
 }
 

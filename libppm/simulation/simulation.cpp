@@ -248,8 +248,7 @@ struct Simulation::Impl {
     fo.horizon_ratio = model.horizon / model.points.spacing;
     fo.periodic = model.periodic;
     fo.period = model.period;
-    physics::bond_stiffness(model.points, model.family, fo, broken, micro, bond_k,
-                            mech_threads);
+    physics::bond_stiffness(model.points, model.family, fo, broken, micro, bond_k, mech_threads);
     linalg::set_preconditioner_matrix(*linear, bond_k);
   }
   int mech_threads = 1;
@@ -491,9 +490,9 @@ struct Simulation::Impl {
     if (lo.kind == linalg::LinearSolverKind::pcg_bond) {
       micro.assign(n_points, 0.0);
       for (Index i = 0; i < n_points; ++i) {
-        const auto& mod = std::visit([](const auto& mm) -> const material::ElasticModuli& {
-          return mm.moduli;
-        }, s.materials[m.points.region[i]].model);
+        const auto& mod =
+            std::visit([](const auto& mm) -> const material::ElasticModuli& { return mm.moduli; },
+                       s.materials[m.points.region[i]].model);
         micro[i] = material::micromodulus(mod, dim, m.horizon);
       }
       bond_k = physics::bond_stiffness_pattern(m.points, m.family);
@@ -950,7 +949,7 @@ struct Simulation::Impl {
     const auto t0 = Clock::now();
     const double t1 = t + dt;
     std::fill(comp.begin(), comp.end(), 0.0);  // nothing relaxes
-    p_tilde = p;                                // initial guess
+    p_tilde = p;                               // initial guess
     for (const auto& pc : pressure_bc) p_tilde[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
     std::fill(deps.begin(), deps.end(), 0.0);
     if (!flow_stage(dt, t1, why)) return false;
@@ -985,7 +984,8 @@ struct Simulation::Impl {
       try {
         begin_flow_step(dt, t1);
       } catch (const NumericalError& e) {
-        if (why) *why = std::string("flow predictor at t = ") + std::to_string(t1) + ": " + e.what();
+        if (why)
+          *why = std::string("flow predictor at t = ") + std::to_string(t1) + ": " + e.what();
         return false;
       }
     }
@@ -1163,8 +1163,9 @@ struct Simulation::Impl {
       rep.factorizations += nr.factorizations;
       rep.coupling_iterations++;
       if (!nr.converged) {
-        if (why) *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
-                        " at t = " + std::to_string(t1) + ": " + nr.failure;
+        if (why)
+          *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
+                 " at t = " + std::to_string(t1) + ": " + nr.failure;
         return false;
       }
       water_fn(x);

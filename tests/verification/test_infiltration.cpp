@@ -19,11 +19,11 @@
 namespace ppm::simulation {
 namespace {
 
-constexpr double kAlpha = 1.0;       // Gardner alpha [1/m] (pressure-head form)
-constexpr double kLstar = 10.0;      // alpha L
+constexpr double kAlpha = 1.0;   // Gardner alpha [1/m] (pressure-head form)
+constexpr double kLstar = 10.0;  // alpha L
 constexpr double kQa = 0.1, kQb = 0.9;
-constexpr double kKs = 1.0e-6;       // saturated hydraulic conductivity [m/s]
-constexpr double kPhi = 0.4;         // theta_s - theta_r with S_res = 0, S_sat = 1
+constexpr double kKs = 1.0e-6;  // saturated hydraulic conductivity [m/s]
+constexpr double kPhi = 0.4;    // theta_s - theta_r with S_res = 0, S_sat = 1
 constexpr double kRho = 1000.0, kG = 9.81, kMu = 1.0e-3;
 
 /// The roots of tan(lambda L*) + 2 lambda = 0, one in each ((k - 1/2) pi, k pi) / L*.
@@ -73,8 +73,7 @@ TEST(Infiltration, GardnerColumnMatchesSrivastavaYeh) {
      << "    table: {box: {min: [-1, -1], max: [1, 0]}}\n"
      << "    top: {box: {min: [-1, " << L << "], max: [1, " << 2 * L << "]}}\n"
      << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e7\n"
-     << "    shear_modulus: 0.6e7\n    porosity: " << kPhi
-     << "\n    fluid: {permeability: " << k
+     << "    shear_modulus: 0.6e7\n    porosity: " << kPhi << "\n    fluid: {permeability: " << k
      << ", retention: {model: gardner, alpha: " << alpha_p << "}}\n"
      << "physics: {fluid: unsaturated, rigid_skeleton: true, gravity: [0, " << -kG << "]}\n"
      << "boundary_conditions:\n"
@@ -123,8 +122,7 @@ TEST(Infiltration, GardnerColumnMatchesSrivastavaYeh) {
   for (double ts : {0.5, 2.0, 5.0}) {
     while (sim.time() < t_switch + ts * t_scale - 1e-9 * t_scale) {
       const double tau = (sim.time() - t_switch) / t_scale;
-      const double step = std::min(tau < 0.2 ? 0.005 : tau < 1.0 ? 0.02 : 0.05,
-                                   ts - tau) * t_scale;
+      const double step = std::min(tau < 0.2 ? 0.005 : tau < 1.0 ? 0.02 : 0.05, ts - tau) * t_scale;
       std::string why;
       ASSERT_TRUE(sim.advance(step, &why)) << why;
       EXPECT_LT(std::abs(sim.water_balance_error()), 1e-8);

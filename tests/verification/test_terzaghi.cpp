@@ -53,8 +53,7 @@ std::string scene_text(const Column& col, double dt, double end) {
      << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: " << col.K
      << "\n    shear_modulus: " << col.G << "\n    porosity: " << col.phi
      << "\n    fluid: {density: 1000, viscosity: 1.0e-3, permeability: " << col.k_over_mu() * 1e-3
-     << ", bulk_modulus: " << col.Kw
-     << ", stabilization: " << col.flow_stabilization << "}\n"
+     << ", bulk_modulus: " << col.Kw << ", stabilization: " << col.flow_stabilization << "}\n"
      << "physics: {fluid: saturated, inertia: false, split: " << col.split << "}\n"
      << "boundary_conditions:\n"
      << "  - {set: base, displacement: {x: 0, y: 0}}\n"
@@ -134,8 +133,7 @@ TEST(Terzaghi, TinyFirstStepDoesNotOvershoot) {
     col.flow_stabilization = gs;
     double overshoot = 0.0;
     run_column(col, 1e-4, {0.002}, nullptr, &overshoot);
-    std::cout << "G_s = " << gs << ": max p / p0 - 1 over 20 steps = " << overshoot
-              << "\n";
+    std::cout << "G_s = " << gs << ": max p / p0 - 1 over 20 steps = " << overshoot << "\n";
     EXPECT_LT(overshoot, gs == 1.0 ? 0.025 : 0.01);
   }
 }
@@ -188,8 +186,8 @@ TEST(Splits, DrainedSplitIsStableOnlyBelowCouplingStrengthOne) {
       col.c = 1.0;
       ASSERT_NEAR(col.tau(), tau, 1e-12);
       const double w = worst_pressure_ratio(col, 40);
-      std::cout << split << " split, tau = " << tau << ": worst excursion beyond [0, p0] = "
-                << w << " p0\n";
+      std::cout << split << " split, tau = " << tau << ": worst excursion beyond [0, p0] = " << w
+                << " p0\n";
       if (std::string(split) != "drained")
         EXPECT_LT(w, 0.05);
       else if (tau < 1.0)

@@ -1,0 +1,41 @@
+# Example 2 of the paper (§4.2): mode-II (shear) crack in an unsaturated plate, the
+# material of example 1 in SI. Geometry and the pre-crack in plate.geo (README.md).
+# Base run: d = 0.5 mm, m = 3 (delta = 1.5 mm), 19,200 points, dt = 0.02 s, t = 30 s.
+# run.sh rewrites spacing/horizon/time for --smoke and the studies (fracture_flow with
+# --no-fracture-flow).
+ppm: 1
+dimension: 2
+geometry:
+  domain: {gmsh: plate.geo}
+  spacing: 5.0e-4
+  horizon_ratio: 3.0
+  cracks: [{name: notch, gmsh_physical: notch}]
+  sets:
+    top: {gmsh_physical: top_grip}
+    bottom: {gmsh_physical: bottom_grip}
+materials:
+  soil:
+    model: correspondence_elastic
+    bulk_modulus: 13.46e9       # K = 13.46e6 kPa
+    shear_modulus: 10.95e9      # mu_s = 10.95e6 kPa
+    stabilization: 1.0          # dimensionless G_s of design §6.1 (not the paper's G)
+    influence: constant
+    solid_density: 2000
+    porosity: 0.25
+    fracture: {energy_release_rate: 95, rule: tensile}
+    fluid:
+      density: 1000
+      viscosity: 1.0e-3
+      permeability: 6.0e-21
+      retention: {model: van_genuchten, n: 1.7844, air_entry: 18.6e6}
+physics: {fluid: unsaturated, fracture_flow: true, inertia: false}
+initial: {effective_stress: 0, pore_pressure: 0}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}}
+  - {set: top, displacement: {x: "1.0e-6*t", y: 0}}
+time: {end: 30, step: 0.02, beta3: 1.0}
+solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: umfpack}
+output:
+  every: 50
+  fields: [displacement, pressure, saturation, damage, dissipated_energy, broken,
+           fracture_pressure, aperture]
