@@ -1116,14 +1116,16 @@ struct Simulation::Impl {
   bool couple(double dt, double t1, StepReport& rep, std::string* why) {
     const double tol = scene.solver.coupling_rtol;
     double change = 0.0;
-    // Aitken's dynamic relaxation of the pressure the mechanics sees: with stiff water the
-    // plain iteration contracts by ~1 - K_p/M per pass on its slowest mode; the secant
-    // factor omega removes that mode (Irons & Tuck 1969).
-    std::vector<double> res(n_points), res_prev;
+    // Aitken's dynamic relaxation of the pressures the mechanics sees (bulk, and fracture
+    // while the fracture set is unchanged): with stiff water the plain iteration contracts
+    // by ~1 - K_p/M per pass on its slowest mode; the secant factor omega removes that mode
+    // (Irons & Tuck 1969). A fracture set that grew restarts the relaxation.
+    std::vector<double> res, res_prev;
     double omega = 1.0;
     for (int k = 1;; ++k) {
       double pmax = 0.0;
       change = 0.0;
+      res.assign(n_points, 0.0);
       for (Index i = 0; i < n_points; ++i) {
         pmax = std::max({pmax, std::abs(p_new[i]), std::abs(p[i])});
         res[i] = p_new[i] - p_tilde[i];
@@ -1136,25 +1138,36 @@ struct Simulation::Impl {
         for (std::size_t f = 0; f < std::min(pf_new.size(), pf_tilde.size()); ++f) {
           pmax = std::max(pmax, std::abs(pf_new[f]));
           change = std::max(change, std::abs(pf_new[f] - pf_tilde[f]));
+          if (same_set) res.push_back(pf_new[f] - pf_tilde[f]);
         }
       }
       const double scale = std::max({pmax, p_scale, 1e-300});
       if (same_set && change <= tol * scale) return true;
       if (k >= scene.solver.coupling_max_iterations) break;
+      if (!same_set || res.size() != res_prev.size()) {
+        res_prev.clear();
+        omega = 1.0;
+      }
       if (!res_prev.empty()) {
-        double num = 0.0, den = 0.0;  // serial sums in point order (deterministic)
-        for (Index i = 0; i < n_points; ++i) {
-          const double dr = res[i] - res_prev[i];
-          num += res_prev[i] * dr;
+        double num = 0.0, den = 0.0;  // serial sums in a fixed order (deterministic)
+        for (std::size_t q = 0; q < res.size(); ++q) {
+          const double dr = res[q] - res_prev[q];
+          num += res_prev[q] * dr;
           den += dr * dr;
         }
         if (den > 0.0) omega = std::clamp(-omega * num / den, 0.05, 50.0);
       }
-      res_prev = res;
+      res_prev = same_set ? res : std::vector<double>{};
       for (Index i = 0; i < n_points; ++i) base[i] = p_tilde[i] + omega * res[i];
       for (const auto& pc : pressure_bc) base[pc.dof] = p_tilde[pc.dof];
       if (ff) {
-        pf_tilde = pf_new;  // the mechanics at the latest fracture pressure and set
+        // The mechanics at the latest fracture set and the relaxed fracture pressure.
+        if (same_set) {
+          for (std::size_t f = 0; f < pf_new.size(); ++f)
+            pf_tilde[f] += omega * (pf_new[f] - pf_tilde[f]);
+        } else {
+          pf_tilde = pf_new;
+        }
         set_fracture_load();
       }
       // The slope is zero: the tangent is unchanged, only the load moves.

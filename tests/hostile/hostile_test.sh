@@ -115,8 +115,10 @@ while read -r kind file keyword rest; do
   grep -qiF -- "$keyword" <<<"$msg" || problems+=("message lacks '$keyword'")
   grep -qE 'AddressSanitizer|runtime error:|internal error|terminate called' "$work/stderr" &&
     problems+=("crash or internal error")
-  # Numbers are printed readably (std::to_string(1e308) has 309 digits).
-  grep -qE '[0-9]{40}' <<<"$msg" && problems+=("the message prints a number of 40+ digits")
+  # Numbers are printed readably (std::to_string(1e308) has 309 digits); quoted excerpts of
+  # the input ('...') are the file's own text and are exempt.
+  sed "s/'[^']*'//g" <<<"$msg" | grep -qE '[0-9]{40}' &&
+    problems+=("the message prints a number of 40+ digits")
   [[ $(snapshot) == "$before" ]] || problems+=("an output file was created, changed or left behind")
   [[ $(sum_of "$path") == "$input_sum" ]] || problems+=("the input file was modified")
   if ((${#problems[@]} == 0)); then
