@@ -8,3 +8,6 @@ ppm_add_test(test_fracture_flow_run SOURCES test_fracture_flow_run.cpp LIBS ppm:
 # Solver paths: pcg_bond against CHOLMOD on a cracked 3D block (issue 8).
 ppm_add_test(test_solver_paths SOURCES test_solver_paths.cpp LIBS ppm::simulation
              LABELS unit verification)
+# The zero-total-stress initial state at rest, and with a pre-cut crack (issue 4).
+ppm_add_test(test_initial_state SOURCES test_initial_state.cpp LIBS ppm::simulation
+             LABELS unit verification)

@@ -1,0 +1,92 @@
+// The zero-total-stress initial state (design §6.3, issue 4): an intact free body whose
+// initial effective stress is derived from its suction, sigma'_0 = -S(s_0) s_0, carries no
+// net force bond by bond, so it stays at rest (rigid-body modes pinned by a small set at the
+// centre). With a pre-cut crack the effective force vanishes on the cut bonds while the
+// water force stays on them (design §6.1): the faces are then unbalanced, and the test
+// records what that does.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include "simulation/model_builder.hpp"
+#include "simulation/simulation.hpp"
+
+namespace ppm::simulation {
+namespace {
+
+std::string free_body(bool cracked) {
+  std::ostringstream os;
+  os << "ppm: 1\ndimension: 2\ngeometry:\n"
+     << "  domain: {box: {min: [0, 0], max: [0.02, 0.02]}}\n  spacing: 0.001\n"
+     << "  horizon_ratio: 3\n";
+  if (cracked) os << "  cracks:\n    - {polyline: [[-0.001, 0.01], [0.008, 0.01]]}\n";
+  os << "  sets:\n    pin: {box: {min: [0.0139, 0.0139], max: [0.0161, 0.0161]}}\n"
+     << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e7\n"
+     << "    shear_modulus: 0.6e7\n    porosity: 0.4\n"
+     << "    fluid: {permeability: 1.0e-15, retention: {model: van_genuchten, n: 1.8, "
+        "air_entry: 1.0e4}}\n"
+     << "physics: {fluid: unsaturated, inertia: false}\n"
+     << "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+     << "boundary_conditions:\n  - {set: pin, displacement: {x: 0, y: 0}}\n"
+     << "time: {end: 100, step: 1}\n";
+  return os.str();
+}
+
+struct Motion {
+  double max_u = 0.0, max_dp = 0.0, u_near_crack = 0.0, u_far = 0.0;
+};
+
+Motion run_free_body(bool cracked) {
+  const auto scene = io::parse_scene_text(free_body(cracked), "free_body.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  const double p0 = sim.pressure()[0];
+  Motion m;
+  for (int k = 0; k < 100; ++k) {
+    std::string why;
+    EXPECT_TRUE(sim.advance(1.0, &why)) << why;
+  }
+  const auto u = sim.displacement();
+  const auto p = sim.pressure();
+  for (Index i = 0; i < model.points.size(); ++i) {
+    const double* x = model.points.coords(i);
+    const double ui = std::hypot(u[2 * i], u[2 * i + 1]);
+    m.max_u = std::max(m.max_u, ui);
+    m.max_dp = std::max(m.max_dp, std::abs(p[i] - p0));
+    // Within 2 delta of the crack (x < 0.008 + 0.006, |y - 0.01| < 0.006), or beyond.
+    if (x[0] < 0.014 && std::abs(x[1] - 0.01) < 0.006)
+      m.u_near_crack = std::max(m.u_near_crack, ui);
+    else if (x[0] > 0.014 || std::abs(x[1] - 0.01) > 0.008)
+      m.u_far = std::max(m.u_far, ui);
+  }
+  return m;
+}
+
+TEST(InitialState, IntactZeroTotalStressBodyStaysAtRestFor100Steps) {
+  const Motion m = run_free_body(false);
+  std::cout << "intact: max |u| = " << m.max_u << " m, max |p - p0| = " << m.max_dp << " Pa\n";
+  EXPECT_LT(m.max_u, 1e-12 * 0.001);  // round-off of a 1 mm lattice
+  EXPECT_LT(m.max_dp, 1e-9 * 2.0e4);
+}
+
+// With the pre-cut crack the model does NOT stay at rest: the cut bonds lose their
+// (compressive, -S s_0) effective force while keeping the water force, so the crack faces
+// are no longer balanced and the two halves move about the pin. Measured (edge crack 9 mm in
+// a 20 mm plate, s_0 = 20 kPa, K = 1e7 Pa): max |u| = 5.9e-5 m (0.06 d; largest at the far
+// corners, i.e. a rotation of the halves about the pin, not a local closure), max |p - p0| =
+// 271 Pa through the volume change. Asserted: it moves, stays bounded by the strain scale
+// s_0/K (2e-3 x 20 mm = 4e-5 m, within a factor 3), and the pressure change stays small.
+TEST(InitialState, PrecutCrackUnderSuctionMovesBoundedly) {
+  const Motion m = run_free_body(true);
+  std::cout << "cracked: max |u| = " << m.max_u << " m (near the crack " << m.u_near_crack
+            << ", far " << m.u_far << "), max |p - p0| = " << m.max_dp << " Pa\n";
+  EXPECT_GT(m.max_u, 1e-5);
+  EXPECT_LT(m.max_u, 3.0 * 2.0e4 / 1.0e7 * 0.02);
+  EXPECT_LT(m.max_dp, 0.05 * 2.0e4);
+}
+
+}  // namespace
+}  // namespace ppm::simulation
