@@ -20,6 +20,7 @@ option(PPM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer"
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PpmDependencies)
+include(PpmPetsc)
 include(PpmHelpers)
 include(GoogleTest)
 
@@ -39,4 +40,7 @@ add_subdirectory(tools)
 if(PPM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(PPM_MPI_ENABLED)
+  add_subdirectory(libppm/parallel)
 endif()

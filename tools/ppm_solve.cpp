@@ -20,6 +20,13 @@
 #include "simulation/model_builder.hpp"
 #include "simulation/resources.hpp"
 #include "simulation/simulation.hpp"
+#ifdef PPM_WITH_MPI
+#include <cstdlib>
+#include <optional>
+
+#include "parallel/environment.hpp"
+#include "parallel/parallel_simulation.hpp"
+#endif
 
 namespace {
 
@@ -76,6 +83,14 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("ppm-solve ") + PPM_VERSION);
   if (const int rc = ppm::cli::parse(app, argc, argv); rc >= 0) return rc;
   ppm::cli::setup_logging("ppm-solve", verbose, quiet);
+#ifdef PPM_WITH_MPI
+  // Distributed runs (docs/parallel.md): MPI/PETSc start only under mpirun with more than
+  // one rank, so the single-process path stays as it is. Rank 0 alone logs.
+  std::optional<ppm::parallel::Environment> mpi;
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"})
+    if (const char* n = std::getenv(v); n && std::atoi(n) > 1 && !mpi) mpi.emplace();
+  if (mpi && mpi->rank() != 0) spdlog::set_level(spdlog::level::off);
+#endif
 
   return ppm::cli::guarded_main("ppm-solve", [&]() {
     const auto scene = ppm::io::load_scene(scene_path);
@@ -83,8 +98,10 @@ int main(int argc, char** argv) {
     // Refuse a scene that cannot fit before allocating anything.
     if (const auto n = ppm::simulation::estimate_point_count(scene); n > 0) {
       const auto e = ppm::simulation::estimate_memory(scene, n);
-      if (check) spdlog::info("memory estimate (upper bound): {}", e.describe());
-      else ppm::simulation::check_memory(scene, e);
+      if (check)
+        spdlog::info("memory estimate (upper bound): {}", e.describe());
+      else
+        ppm::simulation::check_memory(scene, e);
     }
     ppm::io::Model model;
     if (!restart.empty() && !check) {
@@ -106,6 +123,30 @@ int main(int argc, char** argv) {
     const auto estimate = ppm::simulation::estimate_memory(scene, model.points.size());
     ppm::simulation::check_memory(scene, estimate);
     spdlog::info("memory estimate: {}", estimate.describe());
+#ifdef PPM_WITH_MPI
+    if (mpi && mpi->size() > 1) {
+      ppm::parallel::check_supported(scene, !restart.empty());
+      ppm::parallel::ParallelSimulation psim(scene, model, threads > 0 ? threads : 1);
+      LogObserver observer;
+      ppm::simulation::RunOptions ro;
+      ro.output_path = output;
+      ro.stop = &g_stop;
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      ro.observer = &observer;
+      spdlog::info("{}: {} points on {} MPI ranks, t_end = {} s, dt = {} s", scene_path,
+                   model.points.size(), mpi->size(), scene.time.end, scene.time.step);
+      const auto summary = psim.run(ro);
+      observer.finish();
+      spdlog::info(
+          "done: {} steps in {:.2f} s ({} Newton iterations, {} cut-backs), {} bonds "
+          "broken",
+          summary.steps, summary.wall_seconds, summary.newton_iterations, summary.cutbacks,
+          summary.broken_bonds);
+      spdlog::info("results: {}", std::filesystem::absolute(ro.output_path).string());
+      return 0;
+    }
+#endif
     if (threads <= 0)
       threads = scene.solver.threads > 0 ? scene.solver.threads : omp_get_num_procs();
     omp_set_num_threads(threads);
@@ -124,10 +165,12 @@ int main(int argc, char** argv) {
     const auto summary = sim.run(ro);
     observer.finish();
     spdlog::info(
-        "done: {} steps in {:.2f} s ({} Newton iterations, {} factorizations, {} cut-backs), "
+        "done: {} steps in {:.2f} s ({} Newton iterations, {} factorizations, {} GMRES iterations, "
+        "{} cut-backs), "
         "{} bonds broken, dissipated {:.4g} J, external work {:.4g} J",
         summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
-        summary.cutbacks, summary.broken_bonds, summary.dissipated_energy, summary.external_work);
+        summary.linear_iterations, summary.cutbacks, summary.broken_bonds,
+        summary.dissipated_energy, summary.external_work);
     spdlog::info("results: {}", std::filesystem::absolute(ro.output_path).string());
     return 0;
   });

@@ -923,11 +923,10 @@ const Schema<PhysicsSpec>& physics_schema() {
           "inertia", [](auto& p) -> auto& { return p.inertia; }),
       boolean<PhysicsSpec>(
           "rigid_skeleton", [](auto& p) -> auto& { return p.rigid_skeleton; }),
-      enumeration<PhysicsSpec, SplitScheme>(
-          "split", [](auto& p) -> auto& { return p.split; },
-          {{"undrained", SplitScheme::undrained},
-           {"drained", SplitScheme::drained},
-           {"fixed_stress", SplitScheme::fixed_stress}}),
+      enumeration<PhysicsSpec, SplitScheme>("split", [](auto& p) -> auto& { return p.split; },
+                                            {{"undrained", SplitScheme::undrained},
+                                             {"drained", SplitScheme::drained},
+                                             {"fixed_stress", SplitScheme::fixed_stress}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);
@@ -1074,13 +1073,22 @@ const Schema<SolverSpec>& solver_schema() {
                                                    {"pcg_bond", LinearSolverChoice::pcg_bond}}),
       number<SolverSpec>("linear_rtol", [](auto& t) -> auto& { return t.linear_rtol; },
                          {.check = in_range(0, 1, false, false)}),
+      section<SolverSpec>("factorization",
+                          {enumeration<SolverSpec, FactorizationReuseChoice>(
+                               "reuse", [](auto& t) -> auto& { return t.reuse; },
+                               {{"krylov", FactorizationReuseChoice::krylov},
+                                {"exact", FactorizationReuseChoice::exact},
+                                {"none", FactorizationReuseChoice::none}}),
+                           integer<SolverSpec>("refactorize_after",
+                                               [](auto& t) -> auto& { return t.refactorize_after; },
+                                               {.check = at_least(1)})}),
       section<SolverSpec>(
-          "coupling",
-          {integer<SolverSpec>("max_iterations",
-                               [](auto& t) -> auto& { return t.coupling_max_iterations; },
-                               {.check = at_least(1)}),
-           number<SolverSpec>("rtol", [](auto& t) -> auto& { return t.coupling_rtol; },
-                              {.check = in_range(0, 1, false, false)})}),
+          "coupling", {integer<SolverSpec>("max_iterations", [](auto& t) -> auto& {
+                         return t.coupling_max_iterations;
+                       },
+                                           {.check = at_least(1)}),
+                       number<SolverSpec>("rtol", [](auto& t) -> auto& { return t.coupling_rtol; },
+                                          {.check = in_range(0, 1, false, false)})}),
       integer<SolverSpec>("threads", [](auto& t) -> auto& { return t.threads; },
                           {.check = nonnegative()}),
   };

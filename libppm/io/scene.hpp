@@ -175,6 +175,9 @@ struct TimeSpec {
 
 enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
 
+/// solver.factorization.reuse: when Newton refactorizes (solver/newton.hpp).
+enum class FactorizationReuseChoice { krylov, exact, none };
+
 struct SolverSpec {
   double rtol = 1e-6;  ///< Newton relative tolerance
   double atol = 0.0;   ///< absolute floor; 0 -> 1e-10 * reference residual scale
@@ -182,6 +185,8 @@ struct SolverSpec {
   bool line_search = true;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   double linear_rtol = 1e-10;
+  FactorizationReuseChoice reuse = FactorizationReuseChoice::krylov;
+  int refactorize_after = 20;        ///< krylov reuse: GMRES iterations before refactorizing
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
   int threads = 0;                   ///< 0 -> all cores

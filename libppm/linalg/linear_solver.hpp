@@ -37,6 +37,9 @@ struct LinearSolveStats {
   long analyses = 0;        ///< symbolic analyses so far
   long factorizations = 0;  ///< numeric factorizations so far
   double analyze_seconds = 0, factorize_seconds = 0, solve_seconds = 0;
+  /// Direct solvers: flops of the current factorization and of one solve with it (2 per
+  /// stored factor entry per triangular sweep); deterministic, unlike the timings.
+  double factorization_flops = 0, solve_flops = 0;
 };
 
 /// A linear solver for a fixed sparsity pattern. analyze() once per pattern,
@@ -50,6 +53,13 @@ class LinearSolver {
   virtual void solve(std::span<const double> b, std::span<double> x) = 0;
   virtual const LinearSolveStats& stats() const = 0;
   virtual std::string name() const = 0;
+  /// True for the direct factorizations (CHOLMOD, UMFPACK): solve() applies the exact
+  /// inverse of the factorized matrix, so it can precondition Krylov on a nearby matrix
+  /// (linalg/krylov.hpp; Newton's factorization reuse).
+  virtual bool is_direct() const { return false; }
+  /// x = M^-1 b with the factorization as it is, without iterative refinement: the
+  /// preconditioner application of linalg/krylov.hpp (the Krylov method corrects).
+  virtual void apply_inverse(std::span<const double> b, std::span<double> x) { solve(b, x); }
 };
 
 std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& options);

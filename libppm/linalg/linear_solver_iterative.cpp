@@ -24,7 +24,17 @@ using CgIc = Eigen::ConjugateGradient<
     Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<Index>>>;
 using CgJacobi = Eigen::ConjugateGradient<EigenCsr, Eigen::Lower | Eigen::Upper,
                                           Eigen::DiagonalPreconditioner<double>>;
-using GmresIlut = Eigen::GMRES<EigenCsr, Eigen::IncompleteLUT<double, Index>>;
+/// Eigen 3.4's IncompleteLUT sets m_info only in factorize(), but GMRES::analyzePattern()
+/// reads the preconditioner's info() right after its symbolic phase: a load of an
+/// indeterminate ComputationInfo (UBSan: "not a valid value for type 'ComputationInfo'").
+/// Starting from Success (what later Eigen versions set in analyzePattern) removes the
+/// undefined read; factorize() overwrites it with the real outcome.
+class IncompleteLut : public Eigen::IncompleteLUT<double, Index> {
+ public:
+  IncompleteLut() { m_info = Eigen::Success; }
+};
+
+using GmresIlut = Eigen::GMRES<EigenCsr, IncompleteLut>;
 using GmresJacobi = Eigen::GMRES<EigenCsr, Eigen::DiagonalPreconditioner<double>>;
 
 /// Restart length of GMRES: Eigen's default of 30 stalls on convection-dominated

@@ -111,6 +111,8 @@ class CholmodSolver final : public LinearSolver {
                            std::to_string(common_.status) + ")");
     ++stats_.analyses;
     factorized_ = false;
+    stats_.factorization_flops = common_.fl;
+    stats_.solve_flops = 4.0 * common_.lnz;
   }
 
   void factorize(const CsrMatrix& a) override {
@@ -152,6 +154,7 @@ class CholmodSolver final : public LinearSolver {
 
   const LinearSolveStats& stats() const override { return stats_; }
   std::string name() const override { return "cholmod"; }
+  bool is_direct() const override { return true; }
 
  private:
   void copy_values(const CsrMatrix& a) {
@@ -247,6 +250,8 @@ class UmfpackSolver final : public LinearSolver {
       throw NumericalError("umfpack: numeric factorization failed (status " +
                            std::to_string(status) + ")");
     }
+    stats_.factorization_flops = info_[UMFPACK_FLOPS];
+    stats_.solve_flops = 2.0 * (info_[UMFPACK_LNZ] + info_[UMFPACK_UNZ]);
   }
 
   void solve(std::span<const double> b, std::span<double> x) override {
@@ -266,8 +271,20 @@ class UmfpackSolver final : public LinearSolver {
       throw NumericalError("umfpack: solve failed (status " + std::to_string(status) + ")");
   }
 
+  void apply_inverse(std::span<const double> b, std::span<double> x) override {
+    const double irstep = control_[UMFPACK_IRSTEP];
+    control_[UMFPACK_IRSTEP] = 0;  // no refinement: GMRES corrects
+    try {
+      solve(b, x);
+    } catch (...) {
+      control_[UMFPACK_IRSTEP] = irstep;
+      throw;
+    }
+    control_[UMFPACK_IRSTEP] = irstep;
+  }
   const LinearSolveStats& stats() const override { return stats_; }
   std::string name() const override { return "umfpack"; }
+  bool is_direct() const override { return true; }
 
  private:
   static bool pattern_symmetric(const CsrMatrix& a) {

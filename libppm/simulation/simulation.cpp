@@ -82,6 +82,18 @@ struct DofCondition {
   double x, y, z;
 };
 
+solver::FactorizationReuse reuse_of(io::FactorizationReuseChoice c) {
+  switch (c) {
+    case io::FactorizationReuseChoice::exact:
+      return solver::FactorizationReuse::exact;
+    case io::FactorizationReuseChoice::none:
+      return solver::FactorizationReuse::none;
+    case io::FactorizationReuseChoice::krylov:
+      break;
+  }
+  return solver::FactorizationReuse::krylov;
+}
+
 }  // namespace
 
 /// The mechanical stage as a NonlinearSystem: R(u) = f_int(u) + M a(u) - f_ext(t).
@@ -146,6 +158,7 @@ class MechanicalSystem final : public solver::NonlinearSystem {
     f_ext_ = f_ext;
   }
   void bump_version() { ++version_; }
+  void set_version(std::uint64_t v) { version_ = v; }
   void set_hook(const std::function<void(Index, std::span<double>)>* hook, Index step) {
     hook_ = hook;
     hook_step_ = step;
@@ -210,6 +223,7 @@ class FlowSystem final : public solver::NonlinearSystem {
     step_ = step;
   }
   void bump_version() { ++version_; }
+  void set_version(std::uint64_t v) { version_ = v; }
   std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
   void set_diagonal(double d) { diag_ = d; }
 
@@ -305,6 +319,8 @@ struct Simulation::Impl {
   static constexpr double p_scale = 1.0;  // pressure floor of the coupling test [Pa]  // last
                                           // step's water balance error, relative to the water mass
   int flow_iterations = 0;
+  int flow_factorizations = 0;     // of the last flow stage
+  int flow_linear_iterations = 0;  // GMRES iterations of the last flow stage
   std::vector<physics::FlowMaterial> flow_mats;
   std::vector<std::uint8_t> flow_cons_bulk;  // Dirichlet pressure points [N]
 
@@ -502,6 +518,8 @@ struct Simulation::Impl {
     no.rtol = s.solver.rtol;
     no.max_iterations = s.solver.max_iterations;
     no.line_search = s.solver.line_search;
+    no.reuse = reuse_of(s.solver.reuse);
+    no.refactorize_after = s.solver.refactorize_after;
     newton = std::make_unique<solver::Newton>(no, *linear);
 
     if (fluid) setup_flow(threads, mo.family);
@@ -556,6 +574,8 @@ struct Simulation::Impl {
     no.rtol = s.solver.rtol;
     no.max_iterations = s.solver.max_iterations;
     no.line_search = s.solver.line_search;
+    no.reuse = reuse_of(s.solver.reuse);
+    no.refactorize_after = s.solver.refactorize_after;
     flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
 
     const Index n = n_points;
@@ -789,6 +809,8 @@ struct Simulation::Impl {
     const auto nr =
         flow_newton->solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
     flow_iterations = nr.iterations;
+    flow_factorizations = nr.factorizations;
+    flow_linear_iterations = nr.linear_iterations;
     if (!nr.converged) {
       if (why) {
         std::ostringstream os;
@@ -957,6 +979,8 @@ struct Simulation::Impl {
     t = t1;
     StepReport rep;
     rep.newton_iterations_flow = flow_iterations;
+    rep.factorizations = flow_factorizations;
+    rep.linear_iterations = flow_linear_iterations;
     rep.time = t;
     rep.dt = dt;
     rep.wall_seconds = seconds_since(t0);
@@ -1012,6 +1036,7 @@ struct Simulation::Impl {
       auto nr = newton->solve(*system, x);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
+      rep.linear_iterations += nr.linear_iterations;
       rep.residual = nr.final_residual;
       if (!nr.converged) {
         if (why) {
@@ -1053,6 +1078,8 @@ struct Simulation::Impl {
         return false;
       }
       rep.newton_iterations_flow = flow_iterations;
+      rep.factorizations += flow_factorizations;
+      rep.linear_iterations += flow_linear_iterations;
       if (split == io::SplitScheme::fixed_stress && !couple(dt, t1, rep, why)) {
         revert_bonds();
         return false;
@@ -1174,6 +1201,7 @@ struct Simulation::Impl {
       auto nr = newton->solve(*system, x);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
+      rep.linear_iterations += nr.linear_iterations;
       rep.coupling_iterations++;
       if (!nr.converged) {
         if (why)
@@ -1184,6 +1212,8 @@ struct Simulation::Impl {
       water_fn(x);
       if (!flow_stage(dt, t1, why)) return false;
       rep.newton_iterations_flow += flow_iterations;
+      rep.factorizations += flow_factorizations;
+      rep.linear_iterations += flow_linear_iterations;
     }
     if (why) {
       std::ostringstream os;
@@ -1324,7 +1354,55 @@ struct Simulation::Impl {
     c.scalars["dt_current"] = dt_current;
     c.scalars["level"] = level;
     c.scalars["successes_at_level"] = successes_at_level;
+    // The kept factorizations (Krylov reuse: the iterates depend on them), so that a
+    // restarted run refactorizes the same matrices and continues bitwise.
+    put_newton(c, "newton_mech", *newton, system->jacobian_version());
+    if (fluid) put_newton(c, "newton_flow", *flow_newton, flow_system->jacobian_version());
     return c;
+  }
+
+  static void put_newton(io::CheckpointData& c, const std::string& key, const solver::Newton& nt,
+                         std::uint64_t system_version) {
+    const auto st = nt.state();
+    c.scalars[key + "_system_version"] = static_cast<double>(system_version);
+    c.scalars[key + "_factorized"] = st.factorized ? 1.0 : 0.0;
+    c.scalars[key + "_exact"] = st.exact ? 1.0 : 0.0;
+    c.scalars[key + "_refactor_next"] = st.refactor_next ? 1.0 : 0.0;
+    c.scalars[key + "_version"] = static_cast<double>(st.version);
+    c.scalars[key + "_krylov_applications"] = st.krylov_applications;
+    if (st.factorized) c.reals[key + "_matrix"] = st.values;
+  }
+
+  /// Restores what put_newton wrote; false (nothing restored) for a checkpoint without
+  /// it or a state that no longer fits the pattern (the caller then invalidates).
+  template <class System>
+  static bool get_newton(const io::CheckpointData& c, const std::string& key, solver::Newton& nt,
+                         System& system) {
+    const auto f = c.scalars.find(key + "_factorized");
+    const auto sv = c.scalars.find(key + "_system_version");
+    if (f == c.scalars.end() || sv == c.scalars.end()) return false;
+    auto scalar = [&](const std::string& name) {
+      const auto it = c.scalars.find(key + name);
+      return it == c.scalars.end() ? 0.0 : it->second;
+    };
+    solver::NewtonState st;
+    st.factorized = f->second != 0.0;
+    st.exact = scalar("_exact") != 0.0;
+    st.refactor_next = scalar("_refactor_next") != 0.0;
+    st.version = static_cast<std::uint64_t>(scalar("_version"));
+    st.krylov_applications = static_cast<int>(scalar("_krylov_applications"));
+    if (st.factorized) {
+      const auto m = c.reals.find(key + "_matrix");
+      if (m == c.reals.end()) return false;
+      st.values = m->second;
+    }
+    try {
+      nt.restore(system, st);
+    } catch (const NumericalError&) {
+      return false;
+    }
+    system.set_version(static_cast<std::uint64_t>(sv->second));
+    return true;
   }
 
   void restore(const io::CheckpointData& c, const std::string& file) {
@@ -1409,9 +1487,22 @@ struct Simulation::Impl {
     successes_at_level = static_cast<int>(scalar("successes_at_level"));
     mech->update_bonds(broken);
     update_preconditioner();
-    system->bump_version();
-    newton->invalidate();
     if (!inertia) freeze_isolated_points();
+    if (rigid || !get_newton(c, "newton_mech", *newton, *system)) {
+      system->bump_version();
+      newton->invalidate();
+    }
+    if (fluid) {
+      if (ff) {
+        ff->tangent_pattern(*flow);  // the fracture set's pattern, as the flow stage builds it
+        flow_newton = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+        flow_pattern_version = ff->pattern_version();
+      }
+      if (!get_newton(c, "newton_flow", *flow_newton, *flow_system)) {
+        flow_system->bump_version();
+        flow_newton->invalidate();
+      }
+    }
   }
 
   std::vector<double> damage() const {
@@ -1536,10 +1627,17 @@ RunSummary Simulation::run(const RunOptions& options) {
   std::unique_ptr<io::ResultsWriter> writer;
   io::History history;
   history.dim = s.dim;
-  history.scalar_names = {
-      "time",           "dt",           "step_wall_time", "newton_iterations_mech",
-      "factorizations", "cutbacks",     "broken_bonds",   "dissipated_energy_total",
-      "external_work",  "stored_energy"};
+  history.scalar_names = {"time",
+                          "dt",
+                          "step_wall_time",
+                          "newton_iterations_mech",
+                          "factorizations",
+                          "linear_iterations",
+                          "cutbacks",
+                          "broken_bonds",
+                          "dissipated_energy_total",
+                          "external_work",
+                          "stored_energy"};
   if (s.inertia) history.scalar_names.push_back("kinetic_energy");
   if (s.fluid) {
     history.scalar_names.push_back("newton_iterations_flow");
@@ -1649,9 +1747,9 @@ RunSummary Simulation::run(const RunOptions& options) {
   auto last_checkpoint = Clock::now();
   auto checkpoint = [&](const std::string& note) {
     if (!writer) return;
+    // The checkpoint holds the kept factorizations' matrices: a restarted run continues
+    // with the same ones, so nothing is invalidated here (bitwise restarts).
     writer->checkpoint(history, s.make_checkpoint(note));
-    // Refactorize after a checkpoint, as a restarted run must (bitwise restarts).
-    s.newton->invalidate();
     last_checkpoint = Clock::now();
   };
   while (s.step < n_steps) {
@@ -1693,6 +1791,7 @@ RunSummary Simulation::run(const RunOptions& options) {
     ++summary.steps;
     summary.newton_iterations += rep.newton_iterations;
     summary.factorizations += rep.factorizations;
+    summary.linear_iterations += rep.linear_iterations;
     // History row.
     auto push = [&](const char* name, double value) { history.scalars[name].push_back(value); };
     push("time", s.t);
@@ -1700,6 +1799,7 @@ RunSummary Simulation::run(const RunOptions& options) {
     push("step_wall_time", rep.wall_seconds);
     push("newton_iterations_mech", rep.newton_iterations);
     push("factorizations", rep.factorizations);
+    push("linear_iterations", rep.linear_iterations);
     push("cutbacks", level);
     push("broken_bonds", static_cast<double>(s.broken_count));
     push("dissipated_energy_total", s.d_total);

@@ -26,8 +26,9 @@ struct StepReport {
   double dt = 0.0;
   int newton_iterations = 0;       ///< mechanical stage
   int newton_iterations_flow = 0;  ///< flow stage
-  int factorizations = 0;
-  int cutbacks = 0;  ///< cut-backs before this step succeeded
+  int factorizations = 0;          ///< mechanical and flow stages
+  int linear_iterations = 0;  ///< GMRES on kept factorizations / iterative solvers, both stages
+  int cutbacks = 0;           ///< cut-backs before this step succeeded
   int staggered_solves = 0;
   int coupling_iterations = 0;  ///< extra mechanics + flow passes (fixed_stress split)
   Index new_broken_bonds = 0;
@@ -74,6 +75,7 @@ struct RunSummary {
   int cutbacks = 0;
   long newton_iterations = 0;
   long factorizations = 0;
+  long linear_iterations = 0;
   double wall_seconds = 0.0;
   double external_work = 0.0;
   double stored_energy = 0.0;

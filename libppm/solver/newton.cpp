@@ -37,6 +37,51 @@ Index worst_entry(std::span<const double> r, std::span<const std::uint8_t> const
 Newton::Newton(NewtonOptions options, linalg::LinearSolver& linear_solver)
     : options_(options), linear_(linear_solver) {}
 
+int Newton::krylov_budget() const {
+  // Ski rental: GMRES on the kept factorization until its applications since the last
+  // factorization cost one factorization. A factorization's flops run at BLAS-3 speed,
+  // about 10x the rate of the memory-bound triangular sweeps and products (measured here:
+  // example 1's UMFPACK factorization 10 s = 200 solves), hence the factor 10. Counts
+  // of flops and iterations only: deterministic.
+  if (options_.krylov_budget > 0) return options_.krylov_budget;
+  const auto& st = linear_.stats();
+  const double apply = st.solve_flops + 2.0 * static_cast<double>(jacobian_.nnz());
+  if (!(st.factorization_flops > 0.0) || !(apply > 0.0)) return options_.krylov_max_iterations;
+  const double ratio = st.factorization_flops / (10.0 * apply);
+  return static_cast<int>(std::clamp(ratio, 2.0, 1e6));
+}
+
+NewtonState Newton::state() const {
+  NewtonState s;
+  if (!have_factorization_) return s;
+  s.factorized = true;
+  s.exact = factorization_exact_;
+  s.refactor_next = refactor_next_;
+  s.krylov_applications = krylov_since_factorization_;
+  s.version = factorized_version_;
+  s.values = factorized_values_;
+  return s;
+}
+
+void Newton::restore(NonlinearSystem& system, const NewtonState& state) {
+  invalidate();
+  if (!state.factorized) return;
+  jacobian_ = system.pattern();
+  if (static_cast<Index>(state.values.size()) != jacobian_.nnz())
+    throw NumericalError("Newton state: " + std::to_string(state.values.size()) +
+                         " matrix values for a pattern of " + std::to_string(jacobian_.nnz()));
+  linear_.analyze(jacobian_);
+  analyzed_ = true;
+  jacobian_.val = state.values;
+  linear_.factorize(jacobian_);
+  factorized_values_ = state.values;
+  have_factorization_ = true;
+  factorization_exact_ = state.exact;
+  refactor_next_ = state.refactor_next;
+  krylov_since_factorization_ = state.krylov_applications;
+  factorized_version_ = state.version;
+}
+
 NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
   const Index n = system.size();
   const auto constrained = system.constrained();
@@ -76,14 +121,52 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
       report.worst_dof = worst_entry(r_, constrained);
       break;
     }
-    const bool stale =
-        !have_factorization_ || system.jacobian_depends_on_x() ||
-        factorized_version_ != system.jacobian_version() ||
-        (options_.refactorize_every > 0 && since_factorization >= options_.refactorize_every);
+    // Which solve: (1) the kept factorization is the exact Jacobian -> direct solve;
+    // (2) krylov reuse -> assemble, GMRES preconditioned by the kept factorization;
+    // (3) otherwise, or when GMRES fails -> assemble, refactorize, direct solve.
+    const bool depends = system.jacobian_depends_on_x();
+    const bool forced =
+        options_.refactorize_every > 0 && since_factorization >= options_.refactorize_every;
+    const bool current = have_factorization_ && factorization_exact_ && !depends &&
+                         factorized_version_ == system.jacobian_version() &&
+                         options_.reuse != FactorizationReuse::none && !forced;
+    const bool krylov = options_.reuse == FactorizationReuse::krylov && linear_.is_direct() &&
+                        have_factorization_ && !refactor_next_ && !forced;
     try {
-      if (stale) {
+      for (Index i = 0; i < n; ++i) r_trial_[i] = constrained[i] ? 0.0 : -r_[i];
+      bool solved = false;
+      if (current) {
+        linear_.solve(r_trial_, dx_);
+        report.linear_iterations += linear_.stats().iterations;
+        solved = true;
+      } else {
         system.jacobian(x, jacobian_);
         linalg::apply_dirichlet(jacobian_, constrained, system.dirichlet_diagonal());
+      }
+      if (!solved && krylov) {
+        // Forcing term: the linear error alone stays a tenth of the Newton target, so
+        // the iterates are those of exact Newton to well within the tolerance.
+        const double eta = std::clamp(0.1 * target / norm, 1e-12, 1e-2);
+        linalg::KrylovResult kr;
+        try {
+          const int budget = krylov_budget() - krylov_since_factorization_;
+          kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta,
+                            std::max(1, std::min(budget, options_.krylov_max_iterations)));
+        } catch (const NumericalError&) {
+          kr.converged = false;
+        }
+        report.linear_iterations += kr.iterations;
+        krylov_since_factorization_ += kr.iterations;
+        if (kr.converged) {
+          solved = true;
+          ++report.krylov_solves;
+          // Refactorize next time if another solve like this one would overrun the budget.
+          if (kr.iterations > options_.refactorize_after ||
+              krylov_since_factorization_ + kr.iterations > krylov_budget())
+            refactor_next_ = true;
+        }
+      }
+      if (!solved) {
         try {
           linear_.factorize(jacobian_);
         } catch (const NumericalError&) {
@@ -96,14 +179,17 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
           linear_.factorize(jacobian_);
           ++report.regularized;
         }
+        factorized_values_ = jacobian_.val;
+        krylov_since_factorization_ = 0;
         have_factorization_ = true;
+        factorization_exact_ = !depends;
+        refactor_next_ = false;
         factorized_version_ = system.jacobian_version();
         since_factorization = 0;
         ++report.factorizations;
+        linear_.solve(r_trial_, dx_);
+        report.linear_iterations += linear_.stats().iterations;
       }
-      for (Index i = 0; i < n; ++i) r_trial_[i] = constrained[i] ? 0.0 : -r_[i];
-      linear_.solve(r_trial_, dx_);
-      report.linear_iterations += linear_.stats().iterations;
     } catch (const NumericalError& e) {
       have_factorization_ = false;
       report.failure = std::string("linear solve failed: ") + e.what();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "linalg/csr_matrix.hpp"
+#include "linalg/krylov.hpp"
 #include "linalg/linear_solver.hpp"
 
 namespace ppm::solver {
@@ -34,6 +35,20 @@ class NonlinearSystem {
   virtual double dirichlet_diagonal() const = 0;
 };
 
+/// When Newton refactorizes the Jacobian (docs/numerics.md, "Factorization reuse").
+enum class FactorizationReuse {
+  /// Default. A factorization is kept while it is a good preconditioner: a Jacobian
+  /// that may have changed (x-dependent, bonds broke, dt changed) is assembled and solved
+  /// by GMRES right-preconditioned with the kept factorization, to the forcing tolerance
+  /// below; refactorize when GMRES fails, or next time after a solve that needed more
+  /// than `refactorize_after` iterations. Direct solvers only (else as `exact`).
+  krylov,
+  /// Refactorize whenever the Jacobian may have changed; reuse only while it cannot.
+  exact,
+  /// Refactorize every iteration (the straightforward baseline of issue 8).
+  none,
+};
+
 struct NewtonOptions {
   double rtol = 1e-6;  ///< |R_k| <= rtol |R_0|
   double atol = 0.0;   ///< absolute floor: |R_k| <= atol converges at once
@@ -42,19 +57,42 @@ struct NewtonOptions {
   /// Refactorize at least every this many iterations even when the Jacobian is
   /// constant in x (0 = never forced).
   int refactorize_every = 0;
+  FactorizationReuse reuse = FactorizationReuse::krylov;
+  /// krylov: a solve that needed more preconditioner applications than this makes the
+  /// next iteration refactorize (deterministic: counts, not timings).
+  int refactorize_after = 20;
+  /// krylov: GMRES gives up (and Newton refactorizes at once) after this many.
+  int krylov_max_iterations = 60;
+  /// krylov: GMRES applications between factorizations; 0 = what one factorization is
+  /// worth, from the solver's flop counts (newton.cpp, krylov_budget()).
+  int krylov_budget = 0;
 };
 
 struct NewtonReport {
   bool converged = false;
   int iterations = 0;
   int factorizations = 0;
-  int linear_iterations = 0;
-  int regularized = 0;  ///< factorizations that needed a diagonal shift (null space)
+  int linear_iterations = 0;  ///< iterative solver / GMRES iterations, summed
+  int krylov_solves = 0;      ///< solves done by GMRES on a kept factorization
+  int regularized = 0;        ///< factorizations that needed a diagonal shift (null space)
   double initial_residual = 0.0;
   double final_residual = 0.0;
   std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first
   std::string failure;            ///< why it failed (empty when converged)
   Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure
+};
+
+/// What Newton keeps between solves: the factorized matrix (values on the system's
+/// pattern, after Dirichlet elimination) and the reuse flags. Part of a checkpoint, so a
+/// restarted run refactorizes the very same matrix and continues bitwise like the
+/// uninterrupted one (the Krylov reuse makes the iterates depend on it).
+struct NewtonState {
+  bool factorized = false;
+  bool exact = false;           ///< the factorization is the Jacobian at `version`
+  bool refactor_next = false;   ///< the last GMRES solve was slow
+  int krylov_applications = 0;  ///< GMRES applications since the factorization
+  std::uint64_t version = 0;    ///< the system's jacobian_version() when factorized
+  std::vector<double> values;   ///< [nnz of the pattern] the factorized matrix
 };
 
 /// Newton with an exact Jacobian, optional line search and factorization reuse. The
@@ -69,7 +107,16 @@ class Newton {
   NewtonReport solve(NonlinearSystem& system, std::span<double> x);
 
   /// Forget the current factorization (next solve refactorizes), e.g. at checkpoints.
-  void invalidate() { have_factorization_ = false; }
+  void invalidate() {
+    have_factorization_ = false;
+    refactor_next_ = false;
+    krylov_since_factorization_ = 0;
+  }
+  /// The kept factorization, to checkpoint (empty values when there is none).
+  NewtonState state() const;
+  /// Refactorizes a checkpointed matrix on `system`'s pattern and takes its flags; an
+  /// empty state is invalidate(). ppm::NumericalError if the values do not fit.
+  void restore(NonlinearSystem& system, const NewtonState& state);
   const NewtonOptions& options() const { return options_; }
   void set_options(const NewtonOptions& o) { options_ = o; }
 
@@ -80,6 +127,13 @@ class Newton {
   bool analyzed_ = false;
   bool have_factorization_ = false;
   std::uint64_t factorized_version_ = 0;
+  bool factorization_exact_ = false;  // of the Jacobian at factorized_version_ (x-independent)
+  bool refactor_next_ = false;        // the last GMRES solve needed too many iterations
+  /// GMRES applications one factorization is worth (flop ratio; see newton.cpp).
+  int krylov_budget() const;
+  std::vector<double> factorized_values_;  // the matrix behind the factorization
+  int krylov_since_factorization_ = 0;     // GMRES applications on the kept one
+  linalg::PreconditionedGmres gmres_;
   std::vector<double> r_, dx_, x_trial_, r_trial_;
 };
 

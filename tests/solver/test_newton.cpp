@@ -69,6 +69,7 @@ TEST(Newton, QuadraticConvergenceOnCubicChain) {
   NewtonOptions o;
   o.rtol = 1e-13;
   o.line_search = true;
+  o.reuse = FactorizationReuse::exact;
   Newton newton(o, *lin);
   std::vector<double> x(20, 0.0);
   const auto rep = newton.solve(sys, x);
@@ -105,6 +106,7 @@ TEST(Newton, ReusesFactorizationWhileJacobianUnchanged) {
   auto lin = linalg::make_linear_solver(cholmod());
   NewtonOptions o;
   o.rtol = 1e-12;
+  o.reuse = FactorizationReuse::exact;
   Newton newton(o, *lin);
   std::vector<double> x(50, 0.0);
   auto rep = newton.solve(sys, x);
@@ -125,6 +127,112 @@ TEST(Newton, ReusesFactorizationWhileJacobianUnchanged) {
   EXPECT_EQ(rep.factorizations, 1);
   // Exact solution of the discrete Poisson chain: x_i = f/(2k) * (i+1)(n-i).
   for (Index i = 0; i < 50; ++i) EXPECT_NEAR(x[i], 3.0 / (2 * 2.0) * (i + 1) * (50 - i), 1e-8);
+}
+
+// Krylov reuse (the default): one factorization serves a Jacobian that moves with x;
+// GMRES on the kept factorization keeps Newton's quadratic convergence.
+TEST(Newton, KrylovReuseKeepsQuadraticConvergenceWithOneFactorization) {
+  Chain sys(20, 1.0, 5.0, 0.7);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-13;
+  o.krylov_budget = 1000;  // these chains are so small that a factorization costs ~2 solves
+  Newton newton(o, *lin);
+  std::vector<double> x(20, 0.0);
+  const auto rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  EXPECT_EQ(rep.factorizations, 1);
+  EXPECT_EQ(rep.krylov_solves, rep.iterations - 1);
+  EXPECT_GT(rep.linear_iterations, 0);
+  // Same iteration count as exact Newton (the forcing term keeps the linear error at a
+  // tenth of the target), and the same solution.
+  Chain ref_sys(20, 1.0, 5.0, 0.7);
+  auto lin2 = linalg::make_linear_solver(cholmod());
+  o.reuse = FactorizationReuse::exact;
+  Newton exact(o, *lin2);
+  std::vector<double> xr(20, 0.0);
+  const auto ref = exact.solve(ref_sys, xr);
+  ASSERT_TRUE(ref.converged);
+  EXPECT_LE(rep.iterations, ref.iterations + 1);
+  for (Index i = 0; i < 20; ++i) EXPECT_NEAR(x[i], xr[i], 1e-12 * std::abs(xr[i]) + 1e-14);
+}
+
+TEST(Newton, KrylovReuseSurvivesAJacobianChangeWithoutRefactorizing) {
+  Chain sys(50, 2.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  o.krylov_budget = 1000;
+  Newton newton(o, *lin);
+  std::vector<double> x(50, 0.0);
+  ASSERT_TRUE(newton.solve(sys, x).converged);
+  // The "bonds broke" change: stiffer chain, new version. GMRES on the old factor.
+  Chain stiff(50, 2.5, 0.0, 3.0);
+  stiff.version = 2;
+  std::vector<double> y = x;
+  const auto rep = newton.solve(stiff, y);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  EXPECT_EQ(rep.factorizations, 0);
+  EXPECT_EQ(rep.krylov_solves, rep.iterations);
+  for (Index i = 0; i < 50; ++i)
+    EXPECT_NEAR(y[i], 3.0 / (2 * 2.5) * (i + 1) * (50 - i), 1e-9 * 3.0 / 5.0 * 625);
+}
+
+TEST(Newton, KrylovReuseRefactorizesAfterASlowSolveAndNoneRefactorizesAlways) {
+  Chain sys(200, 1.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  o.refactorize_after = 1;  // any GMRES solve that needs 2+ applications is "slow"
+  o.krylov_budget = 1000;
+  Newton newton(o, *lin);
+  std::vector<double> x(200, 0.0);
+  ASSERT_TRUE(newton.solve(sys, x).converged);
+  // A Jacobian far from the factorized one (a stiff cubic term): the first GMRES solve
+  // needs several applications, so the next Newton iteration refactorizes.
+  Chain soft(200, 1.0, 40.0, 1.0);
+  soft.version = 2;
+  std::fill(x.begin(), x.end(), 0.0);
+  auto rep = newton.solve(soft, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  ASSERT_GE(rep.iterations, 2);
+  EXPECT_GE(rep.krylov_solves, 1);
+  EXPECT_GT(rep.linear_iterations, 1);
+  EXPECT_GE(rep.factorizations, 1);
+  std::vector<double> res(200);
+  soft.residual(x, res);
+  for (double v : res) EXPECT_LT(std::abs(v), 1e-10);
+  Chain softer(200, 1.0, 40.0, 1.0);
+  // reuse = none: every iteration refactorizes, even with an unchanged Jacobian.
+  o.reuse = FactorizationReuse::none;
+  newton.set_options(o);
+  softer.f_ = 2.0;
+  rep = newton.solve(softer, x);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_EQ(rep.factorizations, rep.iterations);
+  EXPECT_GE(rep.iterations, 1);
+}
+
+// The default budget: GMRES applications worth one factorization, from the flop counts.
+// A 1D chain's Cholesky costs about as much as a solve, so the budget is its floor of 2:
+// never more than two GMRES applications on one kept factorization.
+TEST(Newton, KrylovBudgetFromFlopsRefactorizesCheapFactorizations) {
+  Chain sys(100, 1.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  Newton newton(o, *lin);
+  std::vector<double> x(100, 0.0);
+  ASSERT_TRUE(newton.solve(sys, x).converged);
+  EXPECT_GT(lin->stats().factorization_flops, 0.0);
+  EXPECT_GT(lin->stats().solve_flops, 0.0);
+  Chain nl(100, 1.0, 30.0, 1.0);
+  nl.version = 2;
+  std::fill(x.begin(), x.end(), 0.0);
+  const auto rep = newton.solve(nl, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  EXPECT_GE(rep.factorizations, 1);
+  EXPECT_LE(rep.linear_iterations, 2 * (rep.factorizations + 1));
 }
 
 TEST(Newton, DirichletDofsKeepTheirValues) {

@@ -1,0 +1,1181 @@
+#include "parallel/parallel_simulation.hpp"
+
+#include <petscsys.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <unordered_map>
+
+#include "core/error.hpp"
+#include "io/results_file.hpp"
+#include "parallel/distributed.hpp"
+#include "parallel/partition.hpp"
+#include "physics/flow.hpp"
+#include "physics/mechanics.hpp"
+
+namespace ppm::parallel {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+InputError unsupported(const io::Scene& s, const std::string& key, const std::string& what) {
+  return InputError({Diagnostic{s.file, 0, 0, key,
+                                what + " is not supported by the distributed (MPI) path; run "
+                                       "with one process (docs/parallel.md)"}});
+}
+
+// The two helpers below repeat simulation.cpp's (anonymous there): w_cr (design §6.2)
+// and the retention model of a material.
+double critical_energy(const io::MaterialSpec& m, int dim, double delta, double spacing,
+                       double horizon_ratio) {
+  const auto& f = *m.fracture;
+  const auto& moduli = std::visit([](const auto& mm) { return mm.moduli; }, m.model);
+  double gc = f.energy_release_rate;
+  if (gc <= 0.0 && f.toughness > 0.0) {
+    const double nu = moduli.poisson();
+    gc = f.toughness * f.toughness * (1.0 - nu * nu) / moduli.young();
+  }
+  if (f.calibrate_on_lattice) {
+    const auto stencil = discretization::family_stencil(dim, horizon_ratio);
+    double sum = 0.0;
+    for (const auto& o : stencil)
+      if (o[1] > 0) sum += static_cast<double>(o[1]);
+    return gc / (std::pow(spacing, dim + 1) * sum);
+  }
+  if (dim == 3) return 4.0 * gc / (std::numbers::pi * std::pow(delta, 4));
+  return 3.0 * gc / (2.0 * std::pow(delta, 3));
+}
+
+material::RetentionModel retention_of(const io::Scene& s, const io::MaterialSpec& m) {
+  if (s.physics.fluid == io::FluidPhysics::saturated || !m.fluid)
+    return material::SaturatedRetention{};
+  const auto& r = m.fluid->retention;
+  if (r.model == io::RetentionModel::gardner)
+    return material::Gardner{r.gardner_alpha, r.residual_saturation, r.saturated_saturation};
+  material::VanGenuchten vg;
+  vg.n = r.n;
+  vg.air_entry = r.air_entry;
+  vg.residual_saturation = r.residual_saturation;
+  vg.saturated_saturation = r.saturated_saturation;
+  return vg;
+}
+
+struct DofCondition {
+  Index dof;  // local dof
+  const Expression* value;
+  double x, y, z;
+};
+
+KrylovKind krylov_of(io::LinearSolverChoice c, bool symmetric) {
+  switch (c) {
+    case io::LinearSolverChoice::cg:
+      return symmetric ? KrylovKind::cg : KrylovKind::gmres;
+    case io::LinearSolverChoice::gmres:
+      return KrylovKind::gmres;
+    default:
+      return KrylovKind::direct;
+  }
+}
+
+int world_rank_() {
+  int r = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &r);
+  return r;
+}
+int world_size_() {
+  int s = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &s);
+  return s;
+}
+
+}  // namespace
+
+void check_supported(const io::Scene& s, bool restart) {
+  if (restart)
+    throw InputError({Diagnostic{s.file, 0, 0, "--restart",
+                                 "restarting is not supported by the distributed (MPI) path "
+                                 "(it writes no checkpoint); run with one process"}});
+  if (s.physics.fluid != io::FluidPhysics::none && !s.physics.rigid_skeleton)
+    throw unsupported(s, "physics.fluid",
+                      "coupled flow and deformation (fluid with a deforming skeleton)");
+  if (s.physics.fracture_flow) throw unsupported(s, "physics.fracture_flow", "fracture flow");
+  if (s.solver.linear == io::LinearSolverChoice::pcg_bond)
+    throw unsupported(s, "solver.linear", "pcg_bond (use cg: CG with GAMG)");
+  if (s.output.checkpoint_every > 0)
+    throw unsupported(s, "output.checkpoint_every", "writing checkpoints");
+}
+
+/// The mechanical stage on the sub-model: R(u) = f_int(u) + M a(u) - f_ext(t).
+class LocalMechanicalSystem final : public DistributedSystem {
+ public:
+  LocalMechanicalSystem(physics::Mechanics& mech, std::span<const double> mass, bool inertia,
+                        bool depends_on_x)
+      : mech_(mech), mass_(mass), inertia_(inertia), depends_on_x_(depends_on_x) {
+    pattern_ = mech.tangent_pattern();
+    constrained_.assign(mech.num_dofs(), 0);
+  }
+  void residual(std::span<const double> x, std::span<double> r) override {
+    mech_.internal_force(x, physics::WaterLoad{}, r);
+    const Index n = static_cast<Index>(r.size());
+    if (inertia_)
+      for (Index i = 0; i < n; ++i) r[i] += mass_[i] * acceleration(x, i);
+    for (Index i = 0; i < n; ++i) r[i] -= (*f_ext_)[i];
+  }
+  void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
+    mech_.tangent(x, physics::WaterLoad{}, a);
+    if (inertia_) {
+      const double c = 2.0 / (beta1_ * dt_ * dt_);
+      for (Index i = 0; i < a.rows; ++i) a.val[a.find(i, i)] += c * mass_[i];
+    }
+  }
+  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  std::uint64_t jacobian_version() const override { return version_; }
+  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  std::span<const std::uint8_t> constrained() const override { return constrained_; }
+  double dirichlet_diagonal() const override { return diag_; }
+  double acceleration(std::span<const double> x, Index i) const {
+    const double du = x[i] - (*u_n_)[i];
+    return 2.0 / (beta1_ * dt_ * dt_) * du - 2.0 / (beta1_ * dt_) * (*v_n_)[i] -
+           (1.0 / beta1_ - 1.0) * (*a_n_)[i];
+  }
+  void set_step(double dt, double beta1, const std::vector<double>* u_n,
+                const std::vector<double>* v_n, const std::vector<double>* a_n,
+                const std::vector<double>* f_ext) {
+    if (inertia_ && dt != dt_) ++version_;
+    dt_ = dt;
+    beta1_ = beta1;
+    u_n_ = u_n;
+    v_n_ = v_n;
+    a_n_ = a_n;
+    f_ext_ = f_ext;
+  }
+  void bump_version() { ++version_; }
+  std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
+  void set_diagonal(double d) { diag_ = d; }
+
+ private:
+  physics::Mechanics& mech_;
+  std::span<const double> mass_;
+  bool inertia_, depends_on_x_;
+  linalg::CsrMatrix pattern_;
+  std::vector<std::uint8_t> constrained_;
+  std::uint64_t version_ = 1;
+  double diag_ = 1.0, dt_ = 0.0, beta1_ = 0.6;
+  const std::vector<double>*u_n_ = nullptr, *v_n_ = nullptr, *a_n_ = nullptr, *f_ext_ = nullptr;
+};
+
+/// The flow stage on the sub-model (rigid skeleton): R(p) of physics::Flow.
+class LocalFlowSystem final : public DistributedSystem {
+ public:
+  LocalFlowSystem(physics::Flow& flow, bool depends_on_x) : flow_(flow), depends_(depends_on_x) {
+    pattern_ = flow.tangent_pattern();
+    constrained_.assign(flow.num_dofs(), 0);
+  }
+  void residual(std::span<const double> p, std::span<double> r) override {
+    flow_.residual(p, step_, r);
+  }
+  void jacobian(std::span<const double> p, linalg::CsrMatrix& a) override {
+    flow_.tangent(p, step_, a);
+  }
+  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  std::uint64_t jacobian_version() const override { return version_; }
+  bool jacobian_depends_on_x() const override { return depends_; }
+  std::span<const std::uint8_t> constrained() const override { return constrained_; }
+  double dirichlet_diagonal() const override { return diag_; }
+  void set_step(const physics::FlowStep& step) {
+    if (step.dt != step_.dt) ++version_;
+    step_ = step;
+  }
+  std::vector<std::uint8_t>& constrained_mut() { return constrained_; }
+  void set_diagonal(double d) { diag_ = d; }
+
+ private:
+  physics::Flow& flow_;
+  bool depends_;
+  linalg::CsrMatrix pattern_;
+  std::vector<std::uint8_t> constrained_;
+  physics::FlowStep step_{};
+  std::uint64_t version_ = 1;
+  double diag_ = 1.0;
+};
+
+struct ParallelSimulation::Impl {
+  const io::Scene& scene;
+  const io::Model& model;
+  int rank = 0, size = 1, dim = 2;
+  Partition partition;
+  Numbering numbering;
+  LocalModel lm;
+  Index nl = 0, nld = 0, nb = 0;  // local points, local dofs, local bonds
+  simulation::Layout layout;
+  std::unordered_map<Index, Index> local_bond_of_global;
+
+  bool inertia = false, fracture = false, rigid = false, fluid = false, tensile_rule = true;
+  std::unique_ptr<physics::Mechanics> mech;
+  std::unique_ptr<LocalMechanicalSystem> system;
+  std::unique_ptr<DofMap> map_u, map_p;
+  std::unique_ptr<Halo> halo_u, halo_p;
+  std::unique_ptr<DistributedLinearSolver> linear, flow_linear;
+  std::unique_ptr<DistributedNewton> newton, flow_newton;
+
+  // State at t_n (local arrays, ghosts valid).
+  double t = 0.0;
+  std::vector<double> u, v, a, x, f_ext, f_ext_n, r, residual_n, mass, dissipated, wcr, omega_v;
+  std::vector<std::uint8_t> broken, newly;
+  std::vector<double> bond_energy, pair_force, pair_new, w_trial;
+  double w_ext = 0.0, force_peak = 0.0, e_stored = 0.0, e_kin = 0.0;
+  double d_total = 0.0;  // global
+  Index broken_count = 0;
+  simulation::StepReport last;
+  std::vector<DofCondition> dirichlet, forces;
+  Vec3 gravity{0, 0, 0};
+  long bond_bytes = 0;
+
+  // Rigid-skeleton flow.
+  std::unique_ptr<physics::Flow> flow;
+  std::unique_ptr<LocalFlowSystem> flow_system;
+  std::vector<physics::FlowMaterial> flow_mats;
+  std::vector<double> p, pdot, eps_v, vdot, source, source_n, p_new, vdot_new, flow_r, ghost_mask;
+  std::vector<DofCondition> pressure_bc, flux_bc;
+  double rho_w = 1000.0, mass_error = 0.0, volume_total = 0.0;
+  int flow_iterations = 0;
+
+  double dt_current = 0.0;
+  int level = 0, successes_at_level = 0;
+  Index step = 0;
+
+  Impl(const io::Scene& s, const io::Model& m, int threads) : scene(s), model(m) {
+    check_supported(s, false);
+    rank = world_rank_();
+    size = world_size_();
+    dim = s.dimension;
+    fluid = s.physics.fluid != io::FluidPhysics::none;
+    rigid = s.physics.rigid_skeleton;
+    inertia = s.physics.inertia;
+    gravity = s.physics.gravity;
+    partition = partition_rcb(m.points, size);
+    numbering = make_numbering(partition);
+    lm = build_local_model(m.points, m.family, partition, rank, 2);
+    nl = lm.num_local();
+    nld = nl * dim;
+    nb = lm.family.num_bonds();
+    for (Index b = 0; b < nb; ++b) local_bond_of_global.emplace(lm.global_bond[b], b);
+    const auto& pts = lm.points;
+    const auto& fam = lm.family;
+
+    discretization::FamilyOptions fo;
+    fo.horizon_ratio = m.horizon / m.points.spacing;
+    fo.periodic = m.periodic;
+    fo.period = m.period;
+    fo = discretization::resolved_options(m.points, fo);  // periods of the whole lattice
+
+    u.assign(nld, 0.0);
+    v.assign(nld, 0.0);
+    a.assign(nld, 0.0);
+    x.assign(nld, 0.0);
+    f_ext.assign(nld, 0.0);
+    f_ext_n.assign(nld, 0.0);
+    r.assign(nld, 0.0);
+    residual_n.assign(nld, 0.0);
+    dissipated.assign(nl, 0.0);
+    broken.assign(fam.precut.begin(), fam.precut.end());
+    wcr.assign(nl, 0.0);
+    for (const auto& ms : s.materials) fracture = fracture || ms.fracture.has_value();
+
+    bool nonlinear = false;
+    if (!rigid) {
+      std::vector<physics::MechanicsMaterial> mats;
+      for (const auto& ms : s.materials) {
+        physics::MechanicsMaterial mm;
+        mm.model = ms.model;
+        for (int c = 0; c < dim; ++c) mm.initial_stress[c * dim + c] = s.initial.effective_stress;
+        if (std::holds_alternative<material::OrdinaryElastic>(ms.model)) nonlinear = true;
+        if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&ms.model))
+          if (ce->strain != material::StrainMeasure::small) nonlinear = true;
+        mats.push_back(mm);
+      }
+      physics::MechanicsOptions mo;
+      mo.horizon = m.horizon;
+      mo.family = fo;
+      mo.threads = threads;
+      mech = std::make_unique<physics::Mechanics>(pts, fam, mats, pts.region, mo);
+      mech->update_bonds(broken);
+    }
+    map_u = std::make_unique<DofMap>(make_dof_map(lm, numbering, rank, dim));
+    halo_u = std::make_unique<Halo>(*map_u);
+
+    if (fracture && !rigid) {
+      for (Index i = 0; i < nl; ++i) {
+        const auto& ms = s.materials[pts.region[i]];
+        wcr[i] = ms.fracture ? critical_energy(ms, dim, m.horizon, m.points.spacing,
+                                               s.geometry.horizon_ratio)
+                             : std::numeric_limits<double>::infinity();
+      }
+      for (const auto& ms : s.materials)
+        if (ms.fracture && ms.fracture->rule == io::BreakageRule::paper) tensile_rule = false;
+      bond_energy.assign(nb, 0.0);
+      pair_force.assign(nb * dim, 0.0);
+      pair_new.assign(nb * dim, 0.0);
+      w_trial.assign(nb, 0.0);
+      newly.assign(nb, 0);
+      mech->bond_pair_forces(u, pair_force);
+    }
+    omega_v.assign(nb, 0.0);
+    for (Index i = 0; i < nl; ++i) {
+      const auto infl =
+          std::visit([](const auto& mm) { return mm.influence; }, s.materials[pts.region[i]].model);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        double xi[3] = {0, 0, 0};
+        discretization::bond_vector(pts, fo, i, fam.neighbors[b], xi);
+        const double len = std::sqrt(xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]);
+        omega_v[b] = material::influence(infl, len, m.horizon) * pts.volume[fam.neighbors[b]];
+      }
+    }
+    mass.assign(nld, 0.0);
+    for (Index i = 0; i < nl; ++i) {
+      const auto& ms = s.materials[pts.region[i]];
+      const double rho = ms.solid_density * (1.0 - ms.porosity);
+      for (int c = 0; c < dim; ++c) mass[i * dim + c] = rho * pts.volume[i];
+    }
+
+    if (!rigid) {
+      system = std::make_unique<LocalMechanicalSystem>(*mech, mass, inertia, nonlinear);
+      auto& cons = system->constrained_mut();
+      for (const auto& bc : s.boundary_conditions) {
+        for (Index g : m.sets.at(bc.set)) {
+          const Index l = lm.local_of_global[g];
+          if (l < 0) continue;
+          const double* xp = pts.coords(l);
+          for (int c = 0; c < dim; ++c) {
+            if (bc.displacement[c]) {
+              dirichlet.push_back(
+                  {l * dim + c, &*bc.displacement[c], xp[0], xp[1], dim == 3 ? xp[2] : 0.0});
+              cons[l * dim + c] = 1;
+            }
+            if (bc.force_density[c])
+              forces.push_back(
+                  {l * dim + c, &*bc.force_density[c], xp[0], xp[1], dim == 3 ? xp[2] : 0.0});
+          }
+        }
+      }
+      // The serial order of the dirichlet list is per condition, component, member; the
+      // values do not depend on it. Eliminated rows: the mean |diagonal| at u = 0.
+      linalg::CsrMatrix k = mech->tangent_pattern();
+      mech->tangent(u, physics::WaterLoad{}, k);
+      double s_diag = 0.0;
+      for (Index q : map_u->owned_local) s_diag += std::abs(k.val[k.find(q, q)]);
+      s_diag = sum_all(s_diag);
+      const double rows = static_cast<double>(map_u->global_dofs);
+      system->set_diagonal(rows > 0 && s_diag > 0 ? s_diag / rows : 1.0);
+
+      LinearConfig lc;
+      lc.kind = krylov_of(s.solver.linear, true);
+      lc.rtol = s.solver.linear_rtol;
+      lc.prefix = "mech_";
+      if (lc.kind != KrylovKind::direct)
+        for (Index l : lm.owned_points)
+          for (int c = 0; c < dim; ++c) lc.coordinates.push_back(pts.coords(l)[c]);
+      linear = std::make_unique<DistributedLinearSolver>(*map_u, system->pattern(), lc);
+      solver::NewtonOptions no;
+      no.rtol = s.solver.rtol;
+      no.max_iterations = s.solver.max_iterations;
+      no.line_search = s.solver.line_search;
+      newton = std::make_unique<DistributedNewton>(no, *map_u, *halo_u, *linear);
+    }
+    if (fluid) setup_flow(threads, fo);
+    if (!inertia && !rigid) freeze_isolated_points();
+    evaluate_external(0.0, f_ext_n);
+    if (!rigid) e_stored = stored_energy_of(u);
+
+    layout.points = m.points.size();
+    layout.displacement_unknowns = rigid ? 0 : layout.points * dim;
+    layout.stages.push_back(rigid     ? "rigid skeleton (flow only)"
+                            : inertia ? "mechanics (implicit Newmark)"
+                                      : "mechanics (quasi-static)");
+    if (fracture && !rigid)
+      layout.stages.push_back("bond breakage (energy, " +
+                              std::string(tensile_rule ? "tensile" : "paper") + " rule)");
+    if (fluid) {
+      layout.pressure_unknowns = layout.points;
+      layout.stages.push_back(
+          std::string(s.physics.fluid == io::FluidPhysics::saturated ? "saturated"
+                                                                     : "unsaturated") +
+          " flow (rigid skeleton, beta3 = " + std::to_string(s.time.beta3) + ")");
+    }
+    layout.stages.push_back("distributed over " + std::to_string(size) + " MPI ranks");
+  }
+
+  void setup_flow(int threads, const discretization::FamilyOptions& fo) {
+    const auto& s = scene;
+    const auto& pts = lm.points;
+    const bool nonlinear = s.physics.fluid == io::FluidPhysics::unsaturated;
+    for (const auto& ms : s.materials) {
+      physics::FlowMaterial fm;
+      const auto& f = *ms.fluid;
+      fm.density = f.density;
+      fm.viscosity = f.viscosity;
+      fm.permeability = f.permeability;
+      fm.bulk_modulus = f.bulk_modulus;
+      fm.porosity = ms.porosity;
+      fm.stabilization = f.stabilization;
+      fm.influence = std::visit([](const auto& mm) { return mm.influence; }, ms.model);
+      fm.retention = retention_of(s, ms);
+      rho_w = f.density;
+      flow_mats.push_back(fm);
+    }
+    physics::FlowOptions opt;
+    opt.horizon = model.horizon;
+    opt.family = fo;
+    opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
+    opt.threads = threads;
+    flow = std::make_unique<physics::Flow>(pts, lm.family, flow_mats, pts.region, opt);
+    flow->update_bonds(broken);
+    flow_system = std::make_unique<LocalFlowSystem>(*flow, nonlinear);
+    map_p = std::make_unique<DofMap>(make_dof_map(lm, numbering, rank, 1));
+    halo_p = std::make_unique<Halo>(*map_p);
+    p.assign(nl, s.initial.pore_pressure);
+    for (auto* w : {&pdot, &eps_v, &vdot, &source, &source_n, &p_new, &vdot_new, &flow_r})
+      w->assign(nl, 0.0);
+    // Water of the owned points only: ghosts get eps_v = -phi_0, i.e. no pore space.
+    ghost_mask.assign(nl, 0.0);
+    for (Index i = 0; i < nl; ++i)
+      if (!lm.owned[i]) ghost_mask[i] = -flow_mats[pts.region[i]].porosity;
+    auto& cons = flow_system->constrained_mut();
+    for (const auto& bc : s.boundary_conditions)
+      for (Index g : model.sets.at(bc.set)) {
+        const Index q = lm.local_of_global[g];
+        if (q < 0) continue;
+        const double* xq = pts.coords(q);
+        const double z = dim == 3 ? xq[2] : 0.0;
+        if (bc.pressure) {
+          pressure_bc.push_back({q, &*bc.pressure, xq[0], xq[1], z});
+          cons[q] = 1;
+        }
+        if (bc.water_flux) flux_bc.push_back({q, &*bc.water_flux, xq[0], xq[1], z});
+      }
+    for (const auto& pc : pressure_bc) p[pc.dof] = (*pc.value)(0.0, pc.x, pc.y, pc.z);
+    {
+      linalg::CsrMatrix k = flow->tangent_pattern();
+      physics::FlowStep fs;
+      fs.dt = s.time.step;
+      fs.pressure_n = p;
+      fs.volumetric_strain_n = eps_v;
+      fs.volumetric_rate = vdot;
+      fs.source = source;
+      flow->tangent(p, fs, k);
+      double sd = 0.0;
+      for (Index q : map_p->owned_local) sd += std::abs(k.val[k.find(q, q)]);
+      sd = sum_all(sd);
+      const double rows = static_cast<double>(map_p->global_dofs);
+      flow_system->set_diagonal(rows > 0 && sd > 0 ? sd / rows : 1.0);
+    }
+    evaluate_sources(0.0, source_n);
+    double vol = 0.0;
+    for (Index l : lm.owned_points) vol += pts.volume[l];
+    volume_total = sum_all(vol);
+    LinearConfig lc;
+    lc.kind = krylov_of(s.solver.linear, false);
+    lc.rtol = s.solver.linear_rtol;
+    lc.prefix = "flow_";
+    flow_linear = std::make_unique<DistributedLinearSolver>(*map_p, flow_system->pattern(), lc);
+    solver::NewtonOptions no;
+    no.rtol = s.solver.rtol;
+    no.max_iterations = s.solver.max_iterations;
+    no.line_search = s.solver.line_search;
+    flow_newton = std::make_unique<DistributedNewton>(no, *map_p, *halo_p, *flow_linear);
+  }
+
+  void evaluate_sources(double time, std::vector<double>& out) const {
+    std::fill(out.begin(), out.end(), 0.0);
+    for (const auto& fc : flux_bc) out[fc.dof] += (*fc.value)(time, fc.x, fc.y, fc.z) / rho_w;
+  }
+
+  void evaluate_external(double time, std::vector<double>& f) const {
+    std::fill(f.begin(), f.end(), 0.0);
+    for (const auto& fc : forces)
+      f[fc.dof] += (*fc.value)(time, fc.x, fc.y, fc.z) * lm.points.volume[fc.dof / dim];
+    if (gravity[0] != 0 || gravity[1] != 0 || gravity[2] != 0)
+      for (Index i = 0; i < nl; ++i)
+        for (int c = 0; c < dim; ++c) f[i * dim + c] += mass[i * dim + c] * gravity[c];
+  }
+
+  /// sum_i V_i w_i over the owned points (Mechanics::stored_energy restricted), reduced.
+  double stored_energy_of(std::span<const double> uu) const {
+    std::vector<double> w(nl, 0.0);
+    mech->energy_density(uu, w);
+    double e = 0.0;
+    for (Index l : lm.owned_points) e += lm.points.volume[l] * w[l];
+    return sum_all(e);
+  }
+
+  double absolute_floor() const {
+    if (scene.solver.atol > 0) return scene.solver.atol;
+    double ref = 0.0;
+    for (Index q : map_u->owned_local)
+      ref = std::max({ref, std::abs(residual_n[q]), std::abs(f_ext_n[q])});
+    ref = max_all(ref);
+    const double k_scale = system->dirichlet_diagonal() * 1e-8 * model.points.spacing;
+    return 1e-10 * std::max({ref, k_scale, force_peak});
+  }
+
+  /// Quasi-static: owned points with every bond broken are held (as the serial run);
+  /// their owners' flags reach the ghosts by a halo refresh.
+  void freeze_isolated_points() {
+    const auto& fam = lm.family;
+    auto& cons = system->constrained_mut();
+    for (Index i : lm.owned_points) {
+      if (cons[i * dim]) continue;
+      bool intact = false;
+      for (Index b = fam.begin(i); b < fam.end(i) && !intact; ++b) intact = !broken[b];
+      if (intact) continue;
+      for (int c = 0; c < dim; ++c) cons[i * dim + c] = 1;
+    }
+    halo_u->update_flags(cons);
+  }
+
+  /// Bond breakage (serial break_bonds): trial energies on every unbroken bond of an owned
+  /// point; the break decision on the bonds whose smaller global end is owned (the side
+  /// the serial loop evaluates). Newly broken bonds (global ids) are exchanged and applied
+  /// on every rank that holds them. Returns the global count of new pairs.
+  Index break_bonds() {
+    mech->bond_pair_forces(x, pair_new);
+    const auto& fam = lm.family;
+    const auto& pts = lm.points;
+    discretization::FamilyOptions fo;
+    fo.horizon_ratio = model.horizon / pts.spacing;
+    fo.periodic = model.periodic;
+    fo.period = model.period;
+    fo = discretization::resolved_options(model.points, fo);
+    std::vector<long long> mine;
+    for (Index i : lm.owned_points) {
+      const Index gi = lm.global_point[i];
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        double w = bond_energy[b];
+        double y_dot_f = 0.0;
+        double xi[3] = {0, 0, 0};
+        discretization::bond_vector(pts, fo, i, j, xi);
+        for (int c = 0; c < dim; ++c) {
+          const double deta = (x[j * dim + c] - x[i * dim + c]) - (u[j * dim + c] - u[i * dim + c]);
+          w += 0.5 * (pair_force[b * dim + c] + pair_new[b * dim + c]) * deta;
+          const double y = xi[c] + x[j * dim + c] - x[i * dim + c];
+          y_dot_f += y * pair_new[b * dim + c];
+        }
+        w_trial[b] = w;
+        if (lm.global_point[j] < gi) continue;  // decided by the smaller end's owner
+        const double crit = 0.5 * (wcr[i] + wcr[j]);
+        if (w >= crit && (!tensile_rule || y_dot_f > 0.0))
+          mine.push_back(static_cast<long long>(lm.global_bond[b]));
+      }
+    }
+    int count = static_cast<int>(mine.size());
+    std::vector<int> counts(size), displs(size, 0);
+    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    const int total = displs[size - 1] + counts[size - 1];
+    std::vector<long long> all(total);
+    MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
+                   MPI_LONG_LONG, PETSC_COMM_WORLD);
+    bond_bytes += 8L * (total - count);
+    for (long long gb : all) {
+      const auto it = local_bond_of_global.find(static_cast<Index>(gb));
+      if (it == local_bond_of_global.end()) continue;
+      const Index b = it->second, rb = fam.reverse[b];
+      broken[b] = broken[rb] = 1;
+      newly[b] = newly[rb] = 1;
+    }
+    return total;
+  }
+
+  /// Serial commit_bonds on the owned points: dissipation to each owned end, totals of
+  /// the pairs whose smaller end is owned (reduced), energies made permanent.
+  void commit_bonds() {
+    const auto& fam = lm.family;
+    double d_local = 0.0;
+    Index c_local = 0;
+    for (Index i : lm.owned_points) {
+      const Index gi = lm.global_point[i];
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b];
+        if (newly[b]) {
+          dissipated[i] += 0.5 * w_trial[b] * lm.points.volume[j];
+          if (lm.global_point[j] > gi) {
+            d_local += w_trial[b] * lm.points.volume[i] * lm.points.volume[j];
+            ++c_local;
+          }
+        }
+        if (!broken[b])
+          bond_energy[b] = w_trial[b];
+        else
+          bond_energy[b] = std::max(bond_energy[b], w_trial[b]);
+      }
+    }
+    std::fill(newly.begin(), newly.end(), 0);
+    d_total += sum_all(d_local);
+    broken_count += sum_all(c_local);
+    pair_force.swap(pair_new);
+  }
+
+  bool advance_rigid(double dt, std::string* why) {
+    const auto t0 = Clock::now();
+    const double t1 = t + dt;
+    const double b3 = scene.time.beta3;
+    std::vector<double> p_tilde = p;
+    for (const auto& pc : pressure_bc) p_tilde[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+    for (Index i = 0; i < nl; ++i) vdot_new[i] = physics::beta3_rate(0.0, dt, b3, vdot[i]);
+    evaluate_sources(t1, source);
+    physics::FlowStep fs;
+    fs.dt = dt;
+    fs.pressure_n = p;
+    fs.volumetric_strain_n = eps_v;
+    fs.volumetric_rate = vdot_new;
+    fs.source = source;
+    flow_system->set_step(fs);
+    p_new = p_tilde;
+    auto no = flow_newton->options();
+    no.atol = 1e-14 * volume_total;
+    flow_newton->set_options(no);
+    const auto nr = flow_newton->solve(*flow_system, p_new);
+    flow_iterations = nr.iterations;
+    if (!nr.converged) {
+      if (why) {
+        std::ostringstream os;
+        os << "flow Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
+        if (nr.worst_dof >= 0) os << "; worst residual at point " << nr.worst_dof;
+        *why = os.str();
+      }
+      return false;
+    }
+    flow->residual(p_new, fs, flow_r);
+    std::vector<double> mask(nl);
+    for (Index i = 0; i < nl; ++i) mask[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
+    const double m1 = sum_all(flow->water_mass(p_new, mask));
+    const double m0 = sum_all(flow->water_mass(p, mask));
+    double supplied = 0.0;
+    const auto& cons = flow_system->constrained();
+    for (Index i : lm.owned_points) {
+      supplied += dt * rho_w * lm.points.volume[i] * source[i];
+      if (cons[i]) supplied += rho_w * flow_r[i];
+    }
+    supplied = sum_all(supplied);
+    mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
+    for (Index i = 0; i < nl; ++i) pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
+    p.swap(p_new);
+    vdot.swap(vdot_new);
+    source_n = source;
+    t = t1;
+    simulation::StepReport rep;
+    rep.newton_iterations_flow = flow_iterations;
+    rep.factorizations = nr.factorizations;
+    rep.linear_iterations = nr.linear_iterations;
+    rep.time = t;
+    rep.dt = dt;
+    rep.wall_seconds = seconds_since(t0);
+    last = rep;
+    return true;
+  }
+
+  bool advance(double dt, std::string* why) {
+    if (rigid) return advance_rigid(dt, why);
+    const auto t0 = Clock::now();
+    const double t1 = t + dt;
+    simulation::StepReport rep;
+    x = u;
+    for (const auto& dc : dirichlet) x[dc.dof] = (*dc.value)(t1, dc.x, dc.y, dc.z);
+    evaluate_external(t1, f_ext);
+    system->set_step(dt, scene.time.beta1, &u, &v, &a, &f_ext);
+    auto no = newton->options();
+    no.atol = absolute_floor();
+    newton->set_options(no);
+    std::vector<std::uint8_t> broken_start;
+    const bool staggered = scene.time.staggered && fracture;
+    if (fracture) broken_start = broken;
+    Index new_total = 0;  // global: every rank takes the same branch (refactorizations
+                          // are collective)
+    auto revert_bonds = [&] {
+      if (fracture && new_total > 0) {
+        broken = broken_start;
+        std::fill(newly.begin(), newly.end(), 0);
+        mech->update_bonds(broken);
+        system->bump_version();
+      }
+    };
+    for (int pass = 0;; ++pass) {
+      auto nr = newton->solve(*system, x);
+      rep.newton_iterations += nr.iterations;
+      rep.factorizations += nr.factorizations;
+      rep.linear_iterations += nr.linear_iterations;
+      rep.residual = nr.final_residual;
+      if (!nr.converged) {
+        if (why) {
+          std::ostringstream os;
+          os << "mechanical Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
+          if (nr.worst_dof >= 0) {
+            const Index pnt = nr.worst_dof / dim;
+            os << "; worst residual at point " << pnt << " (x = " << model.points.coords(pnt)[0]
+               << ", y = " << model.points.coords(pnt)[1];
+            if (dim == 3) os << ", z = " << model.points.coords(pnt)[2];
+            os << "), component " << nr.worst_dof % dim;
+          }
+          os << "; residual history:";
+          for (double rr : nr.residuals) os << " " << rr;
+          *why = os.str();
+        }
+        revert_bonds();
+        return false;
+      }
+      if (!fracture) break;
+      const Index n_new = break_bonds();
+      new_total += n_new;
+      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
+      rep.staggered_solves++;
+      mech->update_bonds(broken);
+      system->bump_version();
+    }
+    if (fracture) commit_bonds();
+    system->residual(x, r);
+    double dw = 0.0;
+    const auto& cons = system->constrained();
+    for (Index i : map_u->owned_local) {
+      const double du = x[i] - u[i];
+      if (cons[i])
+        dw += 0.5 * (residual_n[i] + r[i]) * du;
+      else
+        dw += 0.5 * (f_ext_n[i] + f_ext[i]) * du;
+    }
+    w_ext += sum_all(dw);
+    if (inertia) {
+      const double b1 = scene.time.beta1, b2 = scene.time.beta2;
+      double ek = 0.0;
+      for (Index i = 0; i < nld; ++i) {
+        const double du = x[i] - u[i];
+        const double a1 = system->acceleration(x, i);
+        const double v1 = 2.0 * b2 / (b1 * dt) * du - (2.0 * b2 / b1 - 1.0) * v[i] -
+                          dt * (b2 / b1 - 1.0) * a[i];  // (64)
+        a[i] = a1;
+        v[i] = v1;
+        if (map_u->owned[i]) ek += 0.5 * mass[i] * v1 * v1;
+      }
+      e_kin = sum_all(ek);
+    } else {
+      for (Index i = 0; i < nld; ++i) v[i] = (x[i] - u[i]) / dt;
+    }
+    u.swap(x);
+    residual_n = r;
+    double peak = 0.0;
+    for (Index i : map_u->owned_local) peak = std::max({peak, std::abs(r[i]), std::abs(f_ext[i])});
+    force_peak = std::max(force_peak, max_all(peak));
+    f_ext_n = f_ext;
+    t = t1;
+    if (fracture && new_total > 0) {
+      mech->update_bonds(broken);
+      system->bump_version();
+      if (!inertia) freeze_isolated_points();
+    }
+    e_stored = stored_energy_of(u);
+    rep.new_broken_bonds = new_total;
+    rep.broken_bonds = broken_count;
+    rep.time = t;
+    rep.dt = dt;
+    rep.wall_seconds = seconds_since(t0);
+    last = rep;
+    return true;
+  }
+
+  /// Owned values (block per point) gathered on every rank in the serial numbering.
+  std::vector<double> gather(std::span<const double> local, int block) const {
+    std::vector<double> mine;
+    mine.reserve(lm.owned_points.size() * block);
+    for (Index l : lm.owned_points)
+      for (int c = 0; c < block; ++c) mine.push_back(local[l * block + c]);
+    std::vector<int> counts(size), displs(size, 0);
+    for (int q = 0; q < size; ++q)
+      counts[q] = static_cast<int>((numbering.first[q + 1] - numbering.first[q]) * block);
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    std::vector<double> petsc_order(model.points.size() * block);
+    MPI_Allgatherv(mine.data(), static_cast<int>(mine.size()), MPI_DOUBLE, petsc_order.data(),
+                   counts.data(), displs.data(), MPI_DOUBLE, PETSC_COMM_WORLD);
+    std::vector<double> out(petsc_order.size());
+    for (Index pp = 0; pp < model.points.size(); ++pp)
+      for (int c = 0; c < block; ++c)
+        out[numbering.global_of_petsc[pp] * block + c] = petsc_order[pp * block + c];
+    return out;
+  }
+
+  /// Per-bond flags of the owned rows (complete rows) gathered into the global family.
+  std::vector<std::uint8_t> gather_bonds(std::span<const std::uint8_t> local) const {
+    const auto& gf = model.family;
+    std::vector<std::uint8_t> mine;
+    for (Index l : lm.owned_points)
+      for (Index b = lm.family.begin(l); b < lm.family.end(l); ++b) mine.push_back(local[b]);
+    std::vector<int> counts(size, 0), displs(size, 0);
+    for (int q = 0; q < size; ++q)
+      for (Index pp = numbering.first[q]; pp < numbering.first[q + 1]; ++pp) {
+        const Index g = numbering.global_of_petsc[pp];
+        counts[q] += static_cast<int>(gf.end(g) - gf.begin(g));
+      }
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    std::vector<std::uint8_t> petsc_order(gf.num_bonds());
+    MPI_Allgatherv(mine.data(), static_cast<int>(mine.size()), MPI_UINT8_T, petsc_order.data(),
+                   counts.data(), displs.data(), MPI_UINT8_T, PETSC_COMM_WORLD);
+    std::vector<std::uint8_t> out(gf.num_bonds());
+    Index k = 0;
+    for (Index pp = 0; pp < model.points.size(); ++pp) {
+      const Index g = numbering.global_of_petsc[pp];
+      for (Index b = gf.begin(g); b < gf.end(g); ++b) out[b] = petsc_order[k++];
+    }
+    return out;
+  }
+
+  std::vector<double> damage_local() const {
+    std::vector<double> d(nl, 0.0);
+    const auto& fam = lm.family;
+    for (Index i : lm.owned_points) {
+      double all = 0.0, intact = 0.0;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        all += omega_v[b];
+        if (!broken[b]) intact += omega_v[b];
+      }
+      d[i] = all > 0 ? 1.0 - intact / all : 0.0;
+    }
+    return d;
+  }
+
+  std::vector<double> reaction(const std::string& set) const {
+    std::vector<double> out(dim, 0.0);
+    for (Index g : model.sets.at(set)) {
+      const Index l = lm.local_of_global[g];
+      if (l < 0 || !lm.owned[l]) continue;
+      for (int c = 0; c < dim; ++c) out[c] += residual_n[l * dim + c];
+    }
+    std::vector<double> sum(dim, 0.0);
+    MPI_Allreduce(out.data(), sum.data(), dim, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
+    return sum;
+  }
+
+  std::vector<double> mean_displacement(const std::string& set) const {
+    std::vector<double> out(dim, 0.0);
+    const auto& members = model.sets.at(set);
+    for (Index g : members) {
+      const Index l = lm.local_of_global[g];
+      if (l < 0 || !lm.owned[l]) continue;
+      for (int c = 0; c < dim; ++c) out[c] += u[l * dim + c];
+    }
+    std::vector<double> sum(dim, 0.0);
+    MPI_Allreduce(out.data(), sum.data(), dim, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
+    for (auto& s : sum) s /= static_cast<double>(members.size());
+    return sum;
+  }
+
+  Index degenerate_count() const {
+    if (rigid) return 0;
+    Index c = 0;
+    for (Index l : mech->degenerate_points().points) c += lm.owned[l] ? 1 : 0;
+    return sum_all(c);
+  }
+
+  std::vector<double> saturation_local() const {
+    std::vector<double> out(nl);
+    flow->saturation(p, out);
+    return out;
+  }
+};
+
+ParallelSimulation::ParallelSimulation(const io::Scene& scene, const io::Model& model, int threads)
+    : impl_(std::make_unique<Impl>(scene, model, threads)) {}
+ParallelSimulation::~ParallelSimulation() = default;
+
+const simulation::Layout& ParallelSimulation::layout() const {
+  return impl_->layout;
+}
+bool ParallelSimulation::advance(double dt, std::string* why) {
+  return impl_->advance(dt, why);
+}
+double ParallelSimulation::time() const {
+  return impl_->t;
+}
+std::vector<double> ParallelSimulation::displacement() const {
+  return impl_->gather(impl_->u, impl_->dim);
+}
+std::vector<double> ParallelSimulation::velocity() const {
+  return impl_->gather(impl_->v, impl_->dim);
+}
+std::vector<std::uint8_t> ParallelSimulation::broken() const {
+  return impl_->gather_bonds(impl_->broken);
+}
+std::vector<double> ParallelSimulation::damage() const {
+  return impl_->gather(impl_->damage_local(), 1);
+}
+std::vector<double> ParallelSimulation::dissipated_energy() const {
+  return impl_->gather(impl_->dissipated, 1);
+}
+std::vector<double> ParallelSimulation::pressure() const {
+  return impl_->fluid ? impl_->gather(impl_->p, 1) : std::vector<double>{};
+}
+std::vector<double> ParallelSimulation::saturation() const {
+  return impl_->fluid ? impl_->gather(impl_->saturation_local(), 1) : std::vector<double>{};
+}
+std::vector<double> ParallelSimulation::reaction(const std::string& set) const {
+  return impl_->reaction(set);
+}
+double ParallelSimulation::external_work() const {
+  return impl_->w_ext;
+}
+double ParallelSimulation::stored_energy() const {
+  return impl_->e_stored;
+}
+double ParallelSimulation::dissipated_energy_total() const {
+  return impl_->d_total;
+}
+double ParallelSimulation::water_balance_error() const {
+  return impl_->mass_error;
+}
+Index ParallelSimulation::broken_bond_count() const {
+  return impl_->broken_count;
+}
+const simulation::StepReport& ParallelSimulation::last_step() const {
+  return impl_->last;
+}
+CommStats ParallelSimulation::comm_stats() const {
+  const auto& s = *impl_;
+  CommStats c;
+  c.rank = s.rank;
+  c.size = s.size;
+  c.owned_points = s.lm.num_owned();
+  c.ghost_points = s.lm.num_ghosts();
+  c.local_bonds = s.nb;
+  const Halo& main = s.rigid && s.halo_p ? *s.halo_p : *s.halo_u;
+  c.bytes_per_update = main.bytes_per_update();
+  c.halo_updates = s.halo_u->updates() + (s.halo_p ? s.halo_p->updates() : 0);
+  c.halo_bytes = s.halo_u->updates() * s.halo_u->bytes_per_update() +
+                 (s.halo_p ? s.halo_p->updates() * s.halo_p->bytes_per_update() : 0.0);
+  c.bond_exchange_bytes = s.bond_bytes;
+  return c;
+}
+
+simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& options) {
+  auto& s = *impl_;
+  const auto& scene = s.scene;
+  check_supported(scene, options.restart);
+  const auto t_start = Clock::now();
+  simulation::RunSummary summary;
+  simulation::Observer none;
+  simulation::Observer& obs = (options.observer && s.rank == 0) ? *options.observer : none;
+  const bool root = s.rank == 0;
+
+  // Rank 0 writes; a failure there is broadcast so every rank throws (no rank hangs).
+  std::unique_ptr<io::ResultsWriter> writer;
+  auto on_root = [&](const std::function<void()>& fn) {
+    int ok = 1;
+    std::string msg;
+    if (root) {
+      try {
+        fn();
+      } catch (const std::exception& e) {
+        ok = 0;
+        msg = e.what();
+      }
+    }
+    MPI_Bcast(&ok, 1, MPI_INT, 0, PETSC_COMM_WORLD);
+    if (!ok) {
+      if (root) throw InputError(options.output_path, msg);
+      throw Error("rank 0 failed to write " + options.output_path);
+    }
+  };
+
+  io::History history;
+  history.dim = s.dim;
+  history.scalar_names = {"time",
+                          "dt",
+                          "step_wall_time",
+                          "newton_iterations_mech",
+                          "factorizations",
+                          "linear_iterations",
+                          "cutbacks",
+                          "broken_bonds",
+                          "dissipated_energy_total",
+                          "external_work",
+                          "stored_energy"};
+  if (s.inertia) history.scalar_names.push_back("kinetic_energy");
+  if (s.fluid) {
+    history.scalar_names.push_back("newton_iterations_flow");
+    history.scalar_names.push_back("water_mass_balance_error");
+  }
+  for (const auto& n : history.scalar_names) history.scalars[n] = {};
+  std::vector<std::string> reaction_sets;
+  for (const auto& bc : scene.boundary_conditions)
+    if (std::any_of(bc.displacement.begin(), bc.displacement.end(),
+                    [](const auto& e) { return e.has_value(); }) &&
+        std::find(reaction_sets.begin(), reaction_sets.end(), bc.set) == reaction_sets.end())
+      reaction_sets.push_back(bc.set);
+  for (const auto& rs : reaction_sets) {
+    history.reactions[rs] = {};
+    for (int c = 0; c < s.dim; ++c) {
+      const std::string name = "mean_displacement_" + rs + "_" + "xyz"[c];
+      history.scalar_names.push_back(name);
+      history.scalars[name] = {};
+    }
+  }
+  auto wants = [&](io::FieldName f) {
+    return std::find(scene.output.fields.begin(), scene.output.fields.end(), f) !=
+           scene.output.fields.end();
+  };
+  auto write_output = [&](Index step_index) {
+    if (options.output_path.empty()) return;
+    // Gathers are collective: every rank takes part, rank 0 writes.
+    io::StepData sd;
+    sd.step = step_index;
+    sd.time = s.t;
+    if (wants(io::FieldName::displacement)) sd.fields["displacement"] = {displacement(), s.dim};
+    if (wants(io::FieldName::velocity)) sd.fields["velocity"] = {velocity(), s.dim};
+    if (wants(io::FieldName::damage)) sd.fields["damage"] = {damage(), 1};
+    if (s.fluid && wants(io::FieldName::pressure)) sd.fields["pressure"] = {pressure(), 1};
+    if (s.fluid && wants(io::FieldName::saturation)) sd.fields["saturation"] = {saturation(), 1};
+    if (wants(io::FieldName::dissipated_energy) && s.fracture)
+      sd.fields["dissipated_energy"] = {dissipated_energy(), 1};
+    if (wants(io::FieldName::broken) || s.fracture) sd.broken = broken();
+    on_root([&] { writer->write_step(sd); });
+  };
+
+  std::string stages;
+  for (const auto& st : s.layout.stages) stages += (stages.empty() ? "" : ", ") + st;
+  const Index ghosts = sum_all(s.lm.num_ghosts());
+  obs.on_start("stages: " + stages +
+               "; unknowns: " + std::to_string(s.layout.displacement_unknowns) + " displacement, " +
+               std::to_string(s.layout.pressure_unknowns) +
+               " pressure, 0 fracture pressure; points: " + std::to_string(s.layout.points) +
+               ", bonds: " + std::to_string(s.model.family.num_bonds()) +
+               "; ghost points (all ranks): " + std::to_string(ghosts));
+  auto warn_degenerate = [&](Index count) {
+    obs.on_warning(std::to_string(count) +
+                   " points have a degenerate shape tensor (too few unbroken or non-coplanar "
+                   "bonds): bond-based springs replace their correspondence part");
+  };
+  Index degenerate_reported = s.degenerate_count();
+  if (degenerate_reported > 0) warn_degenerate(degenerate_reported);
+  if (scene.output.checkpoint_minutes > 0)
+    obs.on_warning(
+        "distributed run: no periodic checkpoint is written (output.checkpoint_minutes "
+        "is ignored; docs/parallel.md)");
+
+  const double dt_nominal = scene.time.step;
+  const double t_end = scene.time.end;
+  const double steps_real = std::ceil(t_end / dt_nominal - 1e-9);
+  if (!(steps_real <= 1e10))
+    throw InputError({Diagnostic{scene.file, 0, 0, "time.step",
+                                 "time.end / time.step asks for " + std::to_string(steps_real) +
+                                     " steps (more than 1e10): check the units"}});
+  const Index n_steps = static_cast<Index>(std::llround(steps_real));
+  s.dt_current = dt_nominal;
+  if (!options.output_path.empty()) {
+    on_root([&] {
+      writer = std::make_unique<io::ResultsWriter>(options.output_path, s.model,
+                                                   io::resolved_scene_yaml(scene));
+    });
+    write_output(0);
+  }
+  auto close_partial = [&] {
+    if (writer) on_root([&] { writer->close(history); });
+  };
+  double& dt = s.dt_current;
+  int& level = s.level;
+  int& successes_at_level = s.successes_at_level;
+  while (s.step < n_steps) {
+    const double t_next_grid = std::min(t_end, static_cast<double>(s.step + 1) * dt_nominal);
+    const double dt_try = std::min(dt, t_next_grid - s.t);
+    std::string why;
+    if (!s.advance(dt_try, &why)) {
+      ++summary.cutbacks;
+      ++level;
+      if (level > scene.time.max_cutbacks) {
+        std::ostringstream os;
+        os << "step " << s.step + 1 << " failed after " << scene.time.max_cutbacks
+           << " cut-backs (smallest dt = " << dt_try << "): " << why;
+        close_partial();
+        throw NumericalError(os.str() + "\nresults up to t = " + std::to_string(s.t) +
+                             " s written to " +
+                             (options.output_path.empty() ? "<none>" : options.output_path) +
+                             " (distributed runs write no checkpoint)");
+      }
+      dt = dt_try * 0.5;
+      successes_at_level = 0;
+      obs.on_cutback(s.t, dt, why);
+      continue;
+    }
+    simulation::StepReport rep = s.last;
+    rep.cutbacks = level;
+    rep.degenerate_points = s.degenerate_count();
+    if (rep.degenerate_points > degenerate_reported) warn_degenerate(rep.degenerate_points);
+    degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
+    const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
+    if (on_grid) ++s.step;
+    rep.step = s.step;
+    s.last = rep;
+    ++summary.steps;
+    summary.newton_iterations += rep.newton_iterations;
+    summary.factorizations += rep.factorizations;
+    summary.linear_iterations += rep.linear_iterations;
+    auto push = [&](const char* name, double value) { history.scalars[name].push_back(value); };
+    push("time", s.t);
+    push("dt", rep.dt);
+    push("step_wall_time", max_all(rep.wall_seconds));
+    push("newton_iterations_mech", rep.newton_iterations);
+    push("factorizations", rep.factorizations);
+    push("linear_iterations", rep.linear_iterations);
+    push("cutbacks", level);
+    push("broken_bonds", static_cast<double>(s.broken_count));
+    push("dissipated_energy_total", s.d_total);
+    push("external_work", s.w_ext);
+    push("stored_energy", s.e_stored);
+    if (s.inertia) push("kinetic_energy", s.e_kin);
+    if (s.fluid) {
+      push("newton_iterations_flow", rep.newton_iterations_flow);
+      push("water_mass_balance_error", s.mass_error);
+    }
+    for (const auto& rs : reaction_sets) {
+      const auto rv = s.reaction(rs);
+      auto& col = history.reactions[rs];
+      col.insert(col.end(), rv.begin(), rv.end());
+      const auto md = s.mean_displacement(rs);
+      for (int c = 0; c < s.dim; ++c)
+        history.scalars["mean_displacement_" + rs + "_" + "xyz"[c]].push_back(md[c]);
+    }
+    obs.on_step(rep, t_end);
+    if (on_grid && (s.step % scene.output.every == 0 || s.step == n_steps)) write_output(s.step);
+    if (level > 0 && ++successes_at_level >= 2) {
+      --level;
+      dt = std::min(dt_nominal, dt * 2.0);
+      successes_at_level = 0;
+    }
+    if (level == 0) dt = dt_nominal;
+    // A stop request on any rank stops every rank at the same step.
+    const double stop = options.stop && options.stop->load() ? 1.0 : 0.0;
+    if (max_all(stop) > 0) {
+      close_partial();
+      throw simulation::Interrupted(
+          "interrupted at step " + std::to_string(s.step) + " (t = " + std::to_string(s.t) +
+          " s); results so far written to " + options.output_path +
+          " (distributed runs write no checkpoint: --restart is not available)");
+    }
+  }
+  if (writer) on_root([&] { writer->close(history); });
+  summary.end_time = s.t;
+  summary.broken_bonds = s.broken_count;
+  summary.wall_seconds = seconds_since(t_start);
+  summary.external_work = s.w_ext;
+  summary.stored_energy = s.e_stored;
+  summary.kinetic_energy = s.e_kin;
+  summary.dissipated_energy = s.d_total;
+  return summary;
+}
+
+}  // namespace ppm::parallel

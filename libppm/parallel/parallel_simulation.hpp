@@ -1,0 +1,87 @@
+// Distributed runs of ppm-solve over MPI with PETSc (issue 10, docs/parallel.md).
+//
+// Every rank reads (or builds) the whole model, partitions the points by recursive
+// coordinate bisection (partition.hpp) and builds its sub-model: owned points plus ghosts
+// out to two family hops (the tangent's 2 delta stencil). The existing kernels
+// (physics::Mechanics, physics::Flow) run unchanged on the sub-model; the owned rows of
+// their residuals and tangents are kept and assembled into PETSc objects; ghosts are
+// refreshed by VecScatter after every Newton update. Bond breakage is decided on the
+// rank that owns the bond's smaller global end (the serial loop's side) and the newly
+// broken bonds are exchanged, so a bond is broken on every rank that holds it. Output is
+// gathered on rank 0 and written with io::ResultsWriter: the results file has the serial
+// schema.
+//
+// Supported subset (check_supported refuses the rest with an InputError naming the key):
+// dry mechanics (quasi-static or implicit Newmark, correspondence or ordinary, bond
+// breakage with either rule, staggered re-solves, gravity, displacement and force
+// conditions) and flow on a rigid skeleton (saturated or unsaturated, pressure and flux
+// conditions). Not supported: coupled flow-deformation, fracture flow, pcg_bond,
+// checkpoints and --restart.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "io/model_file.hpp"
+#include "io/scene.hpp"
+#include "simulation/simulation.hpp"
+
+namespace ppm::parallel {
+
+/// Throws InputError (exit 2) naming the scene key (or "--restart") of the first feature
+/// the distributed path does not support.
+void check_supported(const io::Scene& scene, bool restart);
+
+/// What this rank holds and exchanges.
+struct CommStats {
+  int rank = 0, size = 1;
+  Index owned_points = 0;
+  Index ghost_points = 0;
+  Index local_bonds = 0;
+  long halo_updates = 0;          ///< ghost refreshes so far (all fields)
+  double halo_bytes = 0.0;        ///< bytes received by ghost refreshes so far
+  double bytes_per_update = 0.0;  ///< bytes received per refresh of the main field
+  long bond_exchange_bytes = 0;   ///< bytes of broken-bond lists received so far
+};
+
+class ParallelSimulation {
+ public:
+  /// Collective over PETSC_COMM_WORLD; an Environment must exist. Throws as
+  /// check_supported does for unsupported scenes.
+  ParallelSimulation(const io::Scene& scene, const io::Model& model, int threads = 1);
+  ~ParallelSimulation();
+
+  const simulation::Layout& layout() const;
+  /// One step (collective); false with `why` when Newton failed (state unchanged).
+  bool advance(double dt, std::string* why = nullptr);
+  /// The time loop of simulation::Simulation::run (same cut-back controller, history and
+  /// output steps); rank 0 writes options.output_path. restart is refused; no checkpoint
+  /// is written (a failed or interrupted run closes the file with the steps so far).
+  simulation::RunSummary run(const simulation::RunOptions& options);
+
+  // Gathered state in the serial numbering, on every rank (collective calls).
+  double time() const;
+  std::vector<double> displacement() const;
+  std::vector<double> velocity() const;
+  std::vector<std::uint8_t> broken() const;  ///< [nnz] of the global family
+  std::vector<double> damage() const;
+  std::vector<double> dissipated_energy() const;
+  std::vector<double> pressure() const;    ///< empty without fluid
+  std::vector<double> saturation() const;  ///< empty without fluid
+  std::vector<double> reaction(const std::string& set) const;
+  double external_work() const;
+  double stored_energy() const;
+  double dissipated_energy_total() const;
+  double water_balance_error() const;
+  Index broken_bond_count() const;
+  const simulation::StepReport& last_step() const;
+  CommStats comm_stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ppm::parallel

@@ -1,0 +1,360 @@
+// The distributed path against the serial Simulation on the same scenes (issue 10): run
+// with `mpirun -np 1` and `-np 2`; every rank also runs the serial reference. Fields must
+// agree to 1e-9 relative (max |a - b| / max |a|): elastic mechanics, a geometrically
+// nonlinear dynamic run, flow on a rigid skeleton (unsaturated, periodic), and an edge
+// crack that grows across the partition boundary (the same broken-bond set). The results
+// file of a distributed run has the serial schema. Also: `test_parallel --compare A B`
+// compares two results files (used by run_ppm_solve.cmake).
+#include <gtest/gtest.h>
+#include <petscsys.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "core/error.hpp"
+#include "io/results_file.hpp"
+#include "parallel/environment.hpp"
+#include "parallel/parallel_simulation.hpp"
+#include "parallel/partition.hpp"
+#include "scene_util.hpp"
+#include "simulation/simulation.hpp"
+
+namespace ppm::parallel {
+namespace {
+
+constexpr double kTol = 1e-9;
+
+int rank() {
+  return world_rank();
+}
+int size() {
+  return world_size();
+}
+
+template <class A, class B>
+double rel_diff(const A& a, const B& b) {
+  if (a.size() != b.size()) return std::numeric_limits<double>::infinity();
+  double diff = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double x = a[i], y = b[i];
+    if (std::isnan(x) && std::isnan(y)) continue;
+    diff = std::max(diff, std::abs(x - y));
+    scale = std::max(scale, std::abs(x));
+  }
+  return scale > 0 ? diff / scale : diff;
+}
+
+/// Prints a measured serial-vs-distributed difference on rank 0 and returns it.
+double measured(const std::string& what, double value) {
+  if (rank() == 0) std::cout << "  max rel diff " << what << " = " << value << "\n";
+  return value;
+}
+
+std::string newton_tight() {
+  return "solver: {newton: {rtol: 1.0e-12, max_iterations: 30}}\n";
+}
+
+std::string elastic_scene() {
+  return test::plate_scene(0.04, 0.02, 0.001, "", test::elastic_material(),
+                           "physics: {fluid: none, inertia: false}\nboundary_conditions:\n"
+                           "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                           "  - {set: top, displacement: {x: \"3.0e-7*t\", y: \"1.0e-6*t\"}}\n"
+                           "time: {end: 4, step: 1}\n" +
+                               newton_tight());
+}
+
+std::string crack_scene() {
+  return test::plate_scene(
+      0.03, 0.03, 0.001, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
+      test::elastic_material() + "    fracture: {energy_release_rate: 2.0}\n",
+      "physics: {fluid: none}\nboundary_conditions:\n"
+      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+      "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n"
+      "time: {end: 12, step: 1}\n"
+      "output: {every: 1, fields: [displacement, damage, dissipated_energy, broken], "
+      "checkpoint_minutes: 0}\n" +
+          newton_tight());
+}
+
+TEST(Parallel, ElasticPlateMatchesSerial) {
+  const auto scene = io::parse_scene_text(elastic_scene(), "elastic.yaml");
+  const auto model = simulation::build_model(scene);
+  simulation::Simulation serial(scene, model);
+  ParallelSimulation par(scene, model);
+  for (int k = 0; k < 4; ++k) {
+    std::string why_s, why_p;
+    ASSERT_TRUE(serial.advance(1.0, &why_s)) << why_s;
+    ASSERT_TRUE(par.advance(1.0, &why_p)) << why_p;
+  }
+  const auto u = par.displacement();
+  const auto us = serial.displacement();
+  EXPECT_LT(measured("us, u", rel_diff(us, u)), kTol);
+  double umax = 0.0;
+  for (double x : us) umax = std::max(umax, std::abs(x));
+  EXPECT_GT(umax, 3.9e-6);  // the top moved 4 um
+  EXPECT_LT(measured("serial.reaction(top), par.reaction(top)",
+                     rel_diff(serial.reaction("top"), par.reaction("top"))),
+            kTol);
+  EXPECT_NEAR(par.external_work() / serial.external_work(), 1.0, kTol);
+  EXPECT_NEAR(par.stored_energy() / serial.stored_energy(), 1.0, kTol);
+  EXPECT_EQ(par.last_step().newton_iterations, serial.last_step().newton_iterations);
+  const auto cs = par.comm_stats();
+  if (size() > 1) {
+    EXPECT_GT(cs.ghost_points, 0);
+    // 40 x 20 plate cut across x: 2 hops of m = 3 -> 6 columns of 20 ghost points.
+    EXPECT_EQ(cs.ghost_points, 6 * 20);
+    EXPECT_DOUBLE_EQ(cs.bytes_per_update, 8.0 * 2 * 6 * 20);
+  } else {
+    EXPECT_EQ(cs.ghost_points, 0);
+  }
+}
+
+TEST(Parallel, NonlinearDynamicPlateMatchesSerial) {
+  // Ordinary model (Newton iterates), implicit Newmark, a body force and a force density.
+  const auto scene = io::parse_scene_text(
+      test::plate_scene(0.02, 0.012, 0.001, "", test::elastic_material("ordinary_elastic"),
+                        "physics: {fluid: none, inertia: true, gravity: [0, -9.81]}\n"
+                        "boundary_conditions:\n"
+                        "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                        "  - {set: top, force_density: {x: \"2.0e9*t\"}}\n"
+                        "time: {end: 4.0e-6, step: 1.0e-6}\n" +
+                            newton_tight()),
+      "dynamic.yaml");
+  const auto model = simulation::build_model(scene);
+  simulation::Simulation serial(scene, model);
+  ParallelSimulation par(scene, model);
+  int iterations = 0;
+  for (int k = 0; k < 4; ++k) {
+    std::string why;
+    ASSERT_TRUE(serial.advance(1.0e-6, &why)) << why;
+    ASSERT_TRUE(par.advance(1.0e-6, &why)) << why;
+    iterations += par.last_step().newton_iterations;
+  }
+  EXPECT_GT(iterations, 4) << "the ordinary model needs Newton iterations";
+  EXPECT_LT(measured("serial.displacement(), par.displacement()",
+                     rel_diff(serial.displacement(), par.displacement())),
+            kTol);
+  EXPECT_LT(
+      measured("serial.velocity(), par.velocity()", rel_diff(serial.velocity(), par.velocity())),
+      kTol);
+  EXPECT_LT(measured("serial.reaction(bottom), par.reaction(bottom)",
+                     rel_diff(serial.reaction("bottom"), par.reaction("bottom"))),
+            kTol);
+}
+
+TEST(Parallel, RigidSkeletonInfiltrationMatchesSerial) {
+  // Unsaturated Gardner column, periodic in x, gravity, a water table and an inflow.
+  const std::string text =
+      "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, -0.03], max: [0.07, 0.3]}}\n"
+      "  spacing: 0.01\n  horizon_ratio: 3\n  periodic: [x]\n  sets:\n"
+      "    table: {box: {min: [-1, -1], max: [1, 0]}}\n"
+      "    top: {box: {min: [-1, 0.27], max: [1, 1]}}\n"
+      "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e7\n"
+      "    shear_modulus: 0.6e7\n    porosity: 0.4\n"
+      "    fluid: {permeability: 1.0e-12, retention: {model: gardner, alpha: 1.0e-3}}\n"
+      "physics: {fluid: unsaturated, rigid_skeleton: true, gravity: [0, -9.81]}\n"
+      "initial: {pore_pressure: -2000}\n"
+      "boundary_conditions:\n"
+      "  - {set: table, pressure: 0}\n"
+      "  - {set: top, water_flux: 0.5}\n"
+      "time: {end: 400, step: 100}\n" +
+      newton_tight();
+  const auto scene = io::parse_scene_text(text, "flow.yaml");
+  const auto model = simulation::build_model(scene);
+  simulation::Simulation serial(scene, model);
+  ParallelSimulation par(scene, model);
+  int iterations = 0;
+  for (int k = 0; k < 4; ++k) {
+    std::string why;
+    ASSERT_TRUE(serial.advance(100.0, &why)) << why;
+    ASSERT_TRUE(par.advance(100.0, &why)) << why;
+    iterations += par.last_step().newton_iterations_flow;
+  }
+  EXPECT_GT(iterations, 4) << "unsaturated flow is nonlinear";
+  const auto p = par.pressure();
+  const auto ps = serial.pressure();
+  EXPECT_LT(measured("ps, p", rel_diff(ps, p)), kTol);
+  EXPECT_LT(measured("serial.saturation(), par.saturation()",
+                     rel_diff(serial.saturation(), par.saturation())),
+            kTol);
+  // The pressure moved: the column is wetting from the top.
+  double change = 0.0;
+  for (double v : ps) change = std::max(change, std::abs(v + 2000.0));
+  EXPECT_GT(change, 100.0);
+  EXPECT_LT(std::abs(par.water_balance_error()), 1e-8);
+  EXPECT_NEAR(par.water_balance_error(), serial.water_balance_error(), 1e-10);
+}
+
+TEST(Parallel, CrackAcrossThePartitionBoundaryMatchesSerial) {
+  const auto scene = io::parse_scene_text(crack_scene(), "crack.yaml");
+  const auto model = simulation::build_model(scene);
+  simulation::Simulation serial(scene, model);
+  ParallelSimulation par(scene, model);
+  for (int k = 0; k < 12; ++k) {
+    std::string why;
+    ASSERT_TRUE(serial.advance(1.0, &why)) << why;
+    ASSERT_TRUE(par.advance(1.0, &why)) << why;
+    ASSERT_EQ(par.broken_bond_count(), serial.broken_bond_count()) << "step " << k + 1;
+  }
+  ASSERT_GT(serial.broken_bond_count(), 20) << "the crack must grow";
+  const auto b = par.broken();
+  const auto bs = serial.broken();
+  ASSERT_EQ(b.size(), bs.size());
+  Index differ = 0, crossing = 0, beyond = 0;
+  const auto part = partition_rcb(model.points, 2);
+  const auto& fam = model.family;
+  for (Index i = 0; i < model.points.size(); ++i)
+    for (Index q = fam.begin(i); q < fam.end(i); ++q) {
+      differ += b[q] != bs[q];
+      if (!bs[q] || fam.precut[q]) continue;
+      const Index j = fam.neighbors[q];
+      crossing += part.owner[i] != part.owner[j];
+      beyond += part.owner[i] == 1 && part.owner[j] == 1;
+    }
+  EXPECT_EQ(differ, 0) << "same broken-bond set";
+  // With 2 parts the cut is at x = 15 mm; the crack tip starts at x = 10 mm on rank 0.
+  EXPECT_GT(crossing, 0) << "broken bonds across the partition boundary";
+  EXPECT_GT(beyond, 0) << "the crack grew into the second part";
+  EXPECT_LT(measured("serial.displacement(), par.displacement()",
+                     rel_diff(serial.displacement(), par.displacement())),
+            kTol);
+  EXPECT_LT(measured("serial.damage(), par.damage()", rel_diff(serial.damage(), par.damage())),
+            kTol);
+  EXPECT_LT(measured("serial.dissipated_energy(), par.dissipated_energy()",
+                     rel_diff(serial.dissipated_energy(), par.dissipated_energy())),
+            kTol);
+  EXPECT_NEAR(par.dissipated_energy_total() / serial.dissipated_energy_total(), 1.0, kTol);
+  EXPECT_LT(measured("serial.reaction(top), par.reaction(top)",
+                     rel_diff(serial.reaction("top"), par.reaction("top"))),
+            kTol);
+  if (rank() == 0) {
+    std::cout << "crack: " << serial.broken_bond_count() << " broken pairs, " << crossing / 2
+              << " across the partition, " << beyond / 2 << " inside part 1\n";
+  }
+}
+
+}  // namespace
+
+/// Compares two results files (schema and values); returns the problems found.
+std::vector<std::string> compare_results(const std::string& a, const std::string& b) {
+  std::vector<std::string> bad;
+  io::ResultsReader ra(a), rb(b);
+  if (ra.steps() != rb.steps()) bad.push_back("different output steps");
+  if (ra.model().points.size() != rb.model().points.size()) bad.push_back("different models");
+  if (ra.resolved_scene() != rb.resolved_scene()) bad.push_back("different resolved scenes");
+  for (Index s : ra.steps()) {
+    const auto sa = ra.read_step(s), sb = rb.read_step(s);
+    if (sa.time != sb.time) bad.push_back("step " + std::to_string(s) + ": time");
+    if (sa.broken != sb.broken) bad.push_back("step " + std::to_string(s) + ": broken bonds");
+    if (sa.fields.size() != sb.fields.size())
+      bad.push_back("step " + std::to_string(s) + ": field list");
+    for (const auto& [name, f] : sa.fields) {
+      const auto it = sb.fields.find(name);
+      if (it == sb.fields.end() || it->second.columns != f.columns ||
+          rel_diff(f.values, it->second.values) > kTol)
+        bad.push_back("step " + std::to_string(s) + ": field " + name);
+    }
+  }
+  const auto ha = ra.history(), hb = rb.history();
+  if (ha.scalar_names != hb.scalar_names) bad.push_back("history columns");
+  for (const char* col : {"time", "dt", "broken_bonds", "external_work", "stored_energy",
+                          "dissipated_energy_total", "newton_iterations_mech"}) {
+    if (!ha.scalars.count(col) || !hb.scalars.count(col)) continue;
+    if (rel_diff(ha.scalars.at(col), hb.scalars.at(col)) > kTol)
+      bad.push_back(std::string("history ") + col);
+  }
+  for (const auto& [set, col] : ha.reactions)
+    if (!hb.reactions.count(set) || rel_diff(col, hb.reactions.at(set)) > kTol)
+      bad.push_back("history reaction " + set);
+  return bad;
+}
+
+namespace {
+
+TEST(Parallel, ResultsFileHasTheSerialSchema) {
+  const auto scene = io::parse_scene_text(crack_scene(), "crack.yaml");
+  const auto model = simulation::build_model(scene);
+  const std::string dir = std::string(PPM_BINARY_DIR) + "/tests/parallel/";
+  const std::string serial_path = dir + "serial_rank" + std::to_string(rank()) + ".h5";
+  const std::string par_path = dir + "parallel_np" + std::to_string(size()) + ".h5";
+  {
+    simulation::Simulation serial(scene, model);
+    simulation::RunOptions ro;
+    ro.output_path = serial_path;
+    serial.run(ro);
+  }
+  {
+    ParallelSimulation par(scene, model);
+    simulation::RunOptions ro;
+    ro.output_path = par_path;
+    const auto summary = par.run(ro);
+    EXPECT_EQ(summary.steps, 12);
+    EXPECT_GT(summary.broken_bonds, 20);
+  }
+  MPI_Barrier(PETSC_COMM_WORLD);
+  if (rank() == 0) {
+    const auto bad = compare_results(serial_path, par_path);
+    for (const auto& b : bad) ADD_FAILURE() << b;
+    EXPECT_EQ(io::ResultsReader(par_path).steps().size(), 13u);  // step 0 and 12 steps
+  }
+  MPI_Barrier(PETSC_COMM_WORLD);
+}
+
+TEST(Parallel, UnsupportedFeaturesAreRefusedNamingTheKey) {
+  std::string material = test::elastic_material();
+  material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.3");
+  material += "    fluid: {permeability: 1.0e-15}\n";
+  const auto coupled = io::parse_scene_text(
+      test::plate_scene(0.01, 0.01, 0.001, "", material,
+                        "physics: {fluid: saturated}\nboundary_conditions:\n"
+                        "  - {set: bottom, displacement: {x: 0, y: 0}}\ntime: {end: 1, step: 1}\n"),
+      "coupled.yaml");
+  const auto model = simulation::build_model(coupled);
+  try {
+    ParallelSimulation par(coupled, model);
+    ADD_FAILURE() << "a coupled scene must be refused";
+  } catch (const InputError& e) {
+    ASSERT_EQ(e.diagnostics().size(), 1u);
+    EXPECT_EQ(e.diagnostics()[0].key, "physics.fluid");
+    EXPECT_EQ(e.exit_code(), ExitCode::bad_input);
+  }
+  const auto dry = io::parse_scene_text(elastic_scene(), "elastic.yaml");
+  try {
+    check_supported(dry, true);
+    ADD_FAILURE() << "--restart must be refused";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.diagnostics()[0].key, "--restart");
+  }
+  EXPECT_NO_THROW(check_supported(dry, false));
+}
+
+}  // namespace
+}  // namespace ppm::parallel
+
+int main(int argc, char** argv) {
+  if (argc == 4 && std::strcmp(argv[1], "--compare") == 0) {
+    try {
+      const auto bad = ppm::parallel::compare_results(argv[2], argv[3]);
+      for (const auto& b : bad) std::cerr << "differs: " << b << "\n";
+      if (bad.empty()) std::cout << argv[2] << " and " << argv[3] << " agree (1e-9)\n";
+      return bad.empty() ? 0 : 1;
+    } catch (const std::exception& e) {
+      std::cerr << e.what() << "\n";
+      return 1;
+    }
+  }
+  ppm::parallel::Environment env;
+  ::testing::InitGoogleTest(&argc, argv);
+  if (env.rank() != 0) {
+    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
+    delete listeners.Release(listeners.default_result_printer());
+  }
+  int rc = RUN_ALL_TESTS();
+  int worst = 0;
+  MPI_Allreduce(&rc, &worst, 1, MPI_INT, MPI_MAX, PETSC_COMM_WORLD);
+  return worst;
+}
