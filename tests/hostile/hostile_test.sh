@@ -72,6 +72,8 @@ before=$(snapshot)
 sum_of() { [[ -f $1 ]] && sha256sum <"$1" || echo "-"; }
 
 n=0 bad=0 xfails=0
+asan=0
+grep -qa __asan_init "$bin/ppm-solve" && asan=1
 while read -r kind file keyword rest; do
   [[ -z $kind || $kind == \#* ]] && continue
   names="" xfail=0
@@ -104,7 +106,13 @@ while read -r kind file keyword rest; do
   n=$((n + 1))
   input_sum=$(sum_of "$path")
   # Bounded: a hostile file must fail fast and small, not by exhausting the machine.
-  (ulimit -v 8000000; timeout 120 "${cmd[@]}") >"$work/stdout" 2>"$work/stderr"
+  # AddressSanitizer reserves terabytes of shadow address space at start, so under it
+  # (tests/sanitize.sh) the bound is ASan's own 8 GB resident limit instead of ulimit -v.
+  if ((asan)); then
+    (ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}hard_rss_limit_mb=8000 timeout 120 "${cmd[@]}")
+  else
+    (ulimit -v 8000000; timeout 120 "${cmd[@]}")
+  fi >"$work/stdout" 2>"$work/stderr"
   rc=$?
   problems=()
   ((rc == 2)) || problems+=("exit code $rc, expected 2")
