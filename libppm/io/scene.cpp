@@ -927,6 +927,10 @@ const Schema<PhysicsSpec>& physics_schema() {
                                             {{"undrained", SplitScheme::undrained},
                                              {"drained", SplitScheme::drained},
                                              {"fixed_stress", SplitScheme::fixed_stress}}),
+      enumeration<PhysicsSpec, FractureRetentionRule>(
+          "fracture_retention", [](auto& p) -> auto& { return p.fracture_retention; },
+          {{"capillary", FractureRetentionRule::capillary},
+           {"paper", FractureRetentionRule::paper}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);

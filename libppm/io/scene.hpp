@@ -132,12 +132,19 @@ enum class FluidPhysics { none, saturated, unsaturated };
 ///   (stable only for tau = b^2 M / K_dr < 1; for comparison only).
 enum class SplitScheme { undrained, drained, fixed_stress };
 
+/// Retention of the fracture space (physics.fracture_retention; design §6.3, issue 4):
+/// capillary — air enters an open fracture at the Young-Laplace entry suction of its
+///   aperture, 2 gamma / a_f (the material's curve with its suction scale replaced);
+/// paper — the material's retention curve as is ((59), (16)).
+enum class FractureRetentionRule { capillary, paper };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
   bool inertia = false;
   bool rigid_skeleton = false;  ///< flow only, no displacement unknowns
   SplitScheme split = SplitScheme::undrained;
+  FractureRetentionRule fracture_retention = FractureRetentionRule::capillary;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

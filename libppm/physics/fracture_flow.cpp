@@ -14,6 +14,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <variant>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -59,7 +60,15 @@ struct Constants {
   bool bulk_saturated = true;
   material::RetentionModel retention;  ///< fracture space
   bool saturated = true;
+  double suction_scale = 0.0;  ///< s_ref of `retention` [Pa] (0: none)
 };
+
+/// s_ref of a retention curve: van Genuchten s_a, Gardner 1/alpha, 0 when saturated.
+double suction_scale_of(const material::RetentionModel& r) {
+  if (const auto* vg = std::get_if<material::VanGenuchten>(&r)) return vg->air_entry;
+  if (const auto* g = std::get_if<material::Gardner>(&r)) return 1.0 / g->alpha;
+  return 0.0;
+}
 
 void fail(const std::string& what) {
   throw InputError("", "fracture flow: " + what);
@@ -167,6 +176,18 @@ struct FractureFlow::Impl {
   Index pf() const { return static_cast<Index>(fpts.size()); }
   const Constants& mat(Index i) const { return mats[mat_of[i]]; }
   double scale(double a) const { return opt.scale == FractureScale::band ? a / hb : 1.0; }
+  /// Fracture retention state at p_f and flow aperture a (FractureRetention): the curve at
+  /// lambda p, its pressure derivatives times lambda.
+  material::RetentionState fracture_state(const Constants& m, double p, double a) const {
+    if (m.saturated) return {};
+    const double lam = opt.retention_rule == FractureRetention::capillary && m.suction_scale > 0.0
+                           ? a * m.suction_scale / (2.0 * opt.surface_tension)
+                           : 1.0;
+    material::RetentionState rs = material::evaluate(m.retention, lam * p);
+    rs.d_saturation *= lam;
+    rs.d_relative_permeability *= lam;
+    return rs;
+  }
   void update_damage();
   void grow_set();
   void rebuild_geometry();
@@ -214,6 +235,9 @@ FractureFlow::Impl::Impl(const discretization::Points& p, const discretization::
   }
   if (!(opt.pinv_rcond > 0.0 && opt.pinv_rcond < 1.0)) fail("pinv_rcond must lie in (0, 1)");
   if (opt.retention) material::validate(*opt.retention);
+  if (!(opt.surface_tension > 0.0) || !std::isfinite(opt.surface_tension)) {
+    fail("surface_tension must be positive");
+  }
   nt = std::max(1, opt.threads);
   fam_opt = discretization::resolved_options(pts, opt.family);
   const double delta = opt.horizon;
@@ -248,6 +272,7 @@ FractureFlow::Impl::Impl(const discretization::Points& p, const discretization::
     c.bulk_saturated = material::is_saturated(fm.retention);
     c.retention = opt.retention ? *opt.retention : fm.retention;
     c.saturated = material::is_saturated(c.retention);
+    c.suction_scale = suction_scale_of(c.retention);
     mats.push_back(c);
   }
   const double vh = dim == 2 ? std::numbers::pi * delta * delta
@@ -424,7 +449,7 @@ void FractureFlow::Impl::evaluate(const double* pfv) const {
     if (!std::isfinite(pi)) store_min(bad, f);
     double kr = 1.0, dkr = 0.0;
     if (!m.saturated) {
-      const material::RetentionState rs = material::evaluate(m.retention, pi);
+      const material::RetentionState rs = fracture_state(m, pi, af[f]);
       sf[f] = rs.saturation;
       dsf[f] = rs.d_saturation;
       kr = rs.relative_permeability;
@@ -801,7 +826,7 @@ void FractureFlow::residual(const Flow& bulk, std::span<const double> x, const F
     m.leak(f, x[i], pfv[f], l, dw, df);
     const double pn = fstep.pressure_n[f];
     const double an = fstep.aperture_n.empty() ? m.af[f] : fstep.aperture_n[f];
-    const double sn = c.saturated ? 1.0 : material::evaluate(c.retention, pn).saturation;
+    const double sn = m.fracture_state(c, pn, an).saturation;
     const double ca = m.scale(m.af[f]), cn = m.scale(an);
     const double mass_n = cn * sn * (1.0 + pn / c.kw);
     const double dmass =
@@ -901,7 +926,7 @@ double FractureFlow::fracture_water_mass(std::span<const double> p_f) const {
   for (Index f = 0; f < m.pf(); ++f) {
     const Index i = m.fpts[f];
     const Constants& c = m.mat(i);
-    const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p_f[f]).saturation;
+    const double s = m.fracture_state(c, p_f[f], m.af[f]).saturation;
     total += c.rho_w * m.scale(m.af[f]) * s * (1.0 + p_f[f] / c.kw) * m.pts.volume[i];
   }
   return total;
@@ -921,7 +946,7 @@ void FractureFlow::fracture_saturation(std::span<const double> p_f, std::span<do
   }
   for (Index f = 0; f < m.pf(); ++f) {
     const Constants& c = m.mat(m.fpts[f]);
-    out[f] = c.saturated ? 1.0 : material::evaluate(c.retention, p_f[f]).saturation;
+    out[f] = m.fracture_state(c, p_f[f], m.af[f]).saturation;
   }
 }
 
@@ -935,7 +960,7 @@ void FractureFlow::fracture_saturation_pressure(std::span<const double> p_f_tild
   std::fill(per_point.begin(), per_point.end(), 0.0);
   for (Index f = 0; f < m.pf(); ++f) {
     const Constants& c = m.mat(m.fpts[f]);
-    const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p_f_tilde[f]).saturation;
+    const double s = m.fracture_state(c, p_f_tilde[f], m.af[f]).saturation;
     per_point[m.fpts[f]] = s * p_f_tilde[f];
   }
 }

@@ -22,7 +22,8 @@
 // Flow stage residual of fracture unknown f at point i (m^3 of water, the bulk's units):
 //   R_f = V_i [m_f(p_f, a_f) - m_f,n] + dt V_i sum_j Gamma (Qh_f,ij - Qh_f,ji) V_j
 //         - dt L_i - dt V_i s_f,
-//   m_f(p, a) = c(a) S_f(p) (1 + p/K_w)   fracture water per point volume,
+//   m_f(p, a) = c(a) S_f(p, a) (1 + p/K_w)   fracture water per point volume (S_f of the
+//   FractureRetention rule: the capillary default depends on a_f, the paper rule does not),
 //   c(a) = a/h_b (FractureScale::band, default) or 1 (FractureScale::paper: phi = 1),
 // m_f,n = m_f(p_f,n, a_f,n): the storage term is the exact difference of fracture water,
 // so it holds the storage c (dS_f/dp_f (1 + p/K_w) + S_f/K_w) dp_f and the opening-rate
@@ -75,6 +76,16 @@ enum class FractureScale {
   paper,  ///< 1: the paper's (56), (60) taken literally
 };
 
+/// Retention of the fracture space (design §6.3; issue 4).
+enum class FractureRetention {
+  /// Default: air enters an open fracture at the capillary entry suction of its aperture
+  /// (Young-Laplace for a slot, s_e = 2 gamma / a_f): the retention curve with its suction
+  /// scale s_ref (van Genuchten s_a, Gardner 1/alpha) replaced by s_e, i.e.
+  /// S_f(p, a_f) = S(lambda p), lambda = a_f s_ref / (2 gamma).
+  capillary,
+  paper,  ///< the retention curve of the material as is ((59) with (16))
+};
+
 /// Aperture per fracture point (design §6.2).
 enum class ApertureRule {
   normal_opening,  ///< mean displacement jump of broken bonds on the estimated normal
@@ -117,8 +128,12 @@ struct FractureFlowOptions {
   double aperture_floor = 1e-6;
   /// Eigenvalues of Kf below pinv_rcond * lambda_max are dropped by the pseudo-inverse.
   double pinv_rcond = 1e-8;
-  /// Retention of the fracture space; empty: the point's material retention ((59), (16)).
+  /// Retention curve of the fracture space; empty: the point's material retention ((59), (16)).
   std::optional<material::RetentionModel> retention;
+  /// How the curve applies to the fracture space (FractureRetention).
+  FractureRetention retention_rule = FractureRetention::capillary;
+  /// gamma [N/m] of the capillary rule (water-air, 20 C, zero contact angle).
+  double surface_tension = 0.0728;
 };
 
 /// Fracture data of one flow stage n -> n+1 (one value per fracture unknown). Empty spans

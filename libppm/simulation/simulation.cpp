@@ -663,6 +663,9 @@ struct Simulation::Impl {
     opt.family = fo;
     opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
     opt.threads = threads;
+    opt.retention_rule = s.physics.fracture_retention == io::FractureRetentionRule::paper
+                             ? physics::FractureRetention::paper
+                             : physics::FractureRetention::capillary;
     for (const auto& ms : s.materials)
       if (ms.fracture && ms.fracture->damage_threshold) {
         opt.damage_threshold = *ms.fracture->damage_threshold;
@@ -1369,7 +1372,8 @@ struct Simulation::Impl {
     c.scalars[key + "_exact"] = st.exact ? 1.0 : 0.0;
     c.scalars[key + "_refactor_next"] = st.refactor_next ? 1.0 : 0.0;
     c.scalars[key + "_version"] = static_cast<double>(st.version);
-    c.scalars[key + "_krylov_applications"] = st.krylov_applications;
+    c.scalars[key + "_krylov_excess"] = st.krylov_excess;
+    c.scalars[key + "_krylov_first"] = st.krylov_first;
     if (st.factorized) c.reals[key + "_matrix"] = st.values;
   }
 
@@ -1390,7 +1394,8 @@ struct Simulation::Impl {
     st.exact = scalar("_exact") != 0.0;
     st.refactor_next = scalar("_refactor_next") != 0.0;
     st.version = static_cast<std::uint64_t>(scalar("_version"));
-    st.krylov_applications = static_cast<int>(scalar("_krylov_applications"));
+    st.krylov_excess = static_cast<int>(scalar("_krylov_excess"));
+    st.krylov_first = static_cast<int>(scalar("_krylov_first"));
     if (st.factorized) {
       const auto m = c.reals.find(key + "_matrix");
       if (m == c.reals.end()) return false;

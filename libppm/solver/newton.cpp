@@ -38,11 +38,11 @@ Newton::Newton(NewtonOptions options, linalg::LinearSolver& linear_solver)
     : options_(options), linear_(linear_solver) {}
 
 int Newton::krylov_budget() const {
-  // Ski rental: GMRES on the kept factorization until its applications since the last
-  // factorization cost one factorization. A factorization's flops run at BLAS-3 speed,
-  // about 10x the rate of the memory-bound triangular sweeps and products (measured here:
-  // example 1's UMFPACK factorization 10 s = 200 solves), hence the factor 10. Counts
-  // of flops and iterations only: deterministic.
+  // Ski rental: GMRES on the kept factorization until the applications it needs beyond
+  // its first solve (the cost of staleness) add up to one factorization. A factorization's flops
+  // run at BLAS-3 speed, about 10x the rate of the memory-bound triangular sweeps and products
+  // (measured here: example 1's UMFPACK factorization 10 s = 200 solves), hence the factor 10.
+  // Counts of flops and iterations only: deterministic.
   if (options_.krylov_budget > 0) return options_.krylov_budget;
   const auto& st = linear_.stats();
   const double apply = st.solve_flops + 2.0 * static_cast<double>(jacobian_.nnz());
@@ -57,7 +57,8 @@ NewtonState Newton::state() const {
   s.factorized = true;
   s.exact = factorization_exact_;
   s.refactor_next = refactor_next_;
-  s.krylov_applications = krylov_since_factorization_;
+  s.krylov_excess = krylov_excess_;
+  s.krylov_first = krylov_first_;
   s.version = factorized_version_;
   s.values = factorized_values_;
   return s;
@@ -78,7 +79,8 @@ void Newton::restore(NonlinearSystem& system, const NewtonState& state) {
   have_factorization_ = true;
   factorization_exact_ = state.exact;
   refactor_next_ = state.refactor_next;
-  krylov_since_factorization_ = state.krylov_applications;
+  krylov_excess_ = state.krylov_excess;
+  krylov_first_ = state.krylov_first;
   factorized_version_ = state.version;
 }
 
@@ -149,20 +151,27 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
         const double eta = std::clamp(0.1 * target / norm, 1e-12, 1e-2);
         linalg::KrylovResult kr;
         try {
-          const int budget = krylov_budget() - krylov_since_factorization_;
+          // Cap: what the kept factorization can still afford beyond the iterations its
+          // first solve needed (or one factorization's worth for that first solve).
+          const int left = krylov_budget() - krylov_excess_;
+          const int cap = krylov_first_ > 0 ? krylov_first_ + left : left;
           kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta,
-                            std::max(1, std::min(budget, options_.krylov_max_iterations)));
+                            std::max(1, std::min(cap, options_.krylov_max_iterations)));
         } catch (const NumericalError&) {
           kr.converged = false;
         }
         report.linear_iterations += kr.iterations;
-        krylov_since_factorization_ += kr.iterations;
+        if (krylov_first_ == 0) krylov_first_ = std::max(1, kr.iterations);
+        // Excess over the first solve: what the factorization's staleness costs (a
+        // fresh one would not do better than the first solve after it did).
+        const int excess = std::max(0, kr.iterations - krylov_first_);
+        krylov_excess_ += excess;
         if (kr.converged) {
           solved = true;
           ++report.krylov_solves;
           // Refactorize next time if another solve like this one would overrun the budget.
           if (kr.iterations > options_.refactorize_after ||
-              krylov_since_factorization_ + kr.iterations > krylov_budget())
+              krylov_excess_ + excess > krylov_budget())
             refactor_next_ = true;
         }
       }
@@ -180,7 +189,8 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
           ++report.regularized;
         }
         factorized_values_ = jacobian_.val;
-        krylov_since_factorization_ = 0;
+        krylov_excess_ = 0;
+        krylov_first_ = 0;
         have_factorization_ = true;
         factorization_exact_ = !depends;
         refactor_next_ = false;

@@ -63,7 +63,8 @@ struct NewtonOptions {
   int refactorize_after = 20;
   /// krylov: GMRES gives up (and Newton refactorizes at once) after this many.
   int krylov_max_iterations = 60;
-  /// krylov: GMRES applications between factorizations; 0 = what one factorization is
+  /// krylov: GMRES applications beyond the first solve's (the staleness cost) between
+  /// factorizations; 0 = what one factorization is
   /// worth, from the solver's flop counts (newton.cpp, krylov_budget()).
   int krylov_budget = 0;
 };
@@ -88,11 +89,12 @@ struct NewtonReport {
 /// uninterrupted one (the Krylov reuse makes the iterates depend on it).
 struct NewtonState {
   bool factorized = false;
-  bool exact = false;           ///< the factorization is the Jacobian at `version`
-  bool refactor_next = false;   ///< the last GMRES solve was slow
-  int krylov_applications = 0;  ///< GMRES applications since the factorization
-  std::uint64_t version = 0;    ///< the system's jacobian_version() when factorized
-  std::vector<double> values;   ///< [nnz of the pattern] the factorized matrix
+  bool exact = false;          ///< the factorization is the Jacobian at `version`
+  bool refactor_next = false;  ///< the last GMRES solve was slow
+  int krylov_excess = 0;       ///< GMRES applications beyond the first solve's since then
+  int krylov_first = 0;        ///< applications of the first GMRES solve on it
+  std::uint64_t version = 0;   ///< the system's jacobian_version() when factorized
+  std::vector<double> values;  ///< [nnz of the pattern] the factorized matrix
 };
 
 /// Newton with an exact Jacobian, optional line search and factorization reuse. The
@@ -110,7 +112,8 @@ class Newton {
   void invalidate() {
     have_factorization_ = false;
     refactor_next_ = false;
-    krylov_since_factorization_ = 0;
+    krylov_excess_ = 0;
+    krylov_first_ = 0;
   }
   /// The kept factorization, to checkpoint (empty values when there is none).
   NewtonState state() const;
@@ -132,7 +135,8 @@ class Newton {
   /// GMRES applications one factorization is worth (flop ratio; see newton.cpp).
   int krylov_budget() const;
   std::vector<double> factorized_values_;  // the matrix behind the factorization
-  int krylov_since_factorization_ = 0;     // GMRES applications on the kept one
+  int krylov_excess_ = 0;  // GMRES applications beyond the first solve's, on the kept one
+  int krylov_first_ = 0;   // applications of the first GMRES solve on it (0: none yet)
   linalg::PreconditionedGmres gmres_;
   std::vector<double> r_, dx_, x_trial_, r_trial_;
 };

@@ -413,12 +413,13 @@ TEST(FractureConservation, PairwiseCancellationAndWaterBalance) {
   for (const double v : r) sum_r += v;
   const double m_new = ff.water_mass(flow, x, {});
   ff.set_aperture(an);
-  std::vector<double> old_frac(pfn2);
+  // S_f(p_f,n, a_f,n) of the fracture retention in use (capillary by default).
+  std::vector<double> sat_n(pf);
+  ff.fracture_saturation(pfn2, sat_n);
   double m_old_frac = 0.0;
   for (Index f = 0; f < pf; ++f) {
     if (created[f]) continue;
-    const auto rs = ppm::material::evaluate(vg, pfn2[f]);
-    m_old_frac += 1000.0 * (an[f] / ff.band_thickness()) * rs.saturation * (1.0 + pfn2[f] / 2.2e9) *
+    m_old_frac += 1000.0 * (an[f] / ff.band_thickness()) * sat_n[f] * (1.0 + pfn2[f] / 2.2e9) *
                   s.points.volume[ff.fracture_points()[f]];
   }
   const double m_old = flow.water_mass(pn2, {}) + m_old_frac;

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "io/results_file.hpp"
 #include "io/scene.hpp"
@@ -257,6 +258,125 @@ TEST(FractureFlowRun, RestartWithFracturePointsIsBitwise) {
   EXPECT_TRUE(bitwise_equal(ha.scalars.at("water_mass_balance_error"),
                             hb.scalars.at("water_mass_balance_error")));
   EXPECT_TRUE(bitwise_equal(ha.scalars.at("stored_energy"), hb.scalars.at("stored_energy")));
+}
+
+/// Example 1's soil (issue 4): K = 13.46 GPa, mu_s = 10.95 GPa, G_c = 95 J/m^2,
+/// k = 6e-21 m^2, van Genuchten n = 1.7844, s_a = 18.6 MPa, initially saturated at p = 0.
+/// A 0.1 x 0.1 m plate (d = 5 mm, 441 points) with a 30 mm edge notch at mid-height, the
+/// top pulled at 1e-7 m/s, dt = 100 s. `retention`: physics.fracture_retention.
+std::string mode_i_scene(const std::string& retention, bool fracture_flow, int steps) {
+  const std::string soil =
+      "    model: correspondence_elastic\n    bulk_modulus: 13.46e9\n    shear_modulus: 10.95e9\n"
+      "    solid_density: 2000\n    porosity: 0.25\n"
+      "    fracture: {energy_release_rate: 95, rule: tensile}\n"
+      "    fluid: {density: 1000, viscosity: 1.0e-3, permeability: 6.0e-21,\n"
+      "            retention: {model: van_genuchten, n: 1.7844, air_entry: 18.6e6}}\n";
+  return test::plate_scene(
+      0.1, 0.1, 0.005, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.0505], [0.03, 0.0505]]}\n",
+      soil,
+      "physics: {fluid: unsaturated, fracture_flow: " +
+          std::string(fracture_flow ? "true" : "false") + ", fracture_retention: " + retention +
+          "}\n"
+          "initial: {effective_stress: 0, pore_pressure: 0}\n"
+          "boundary_conditions:\n"
+          "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+          "  - {set: top, displacement: {x: 0, y: \"2.0e-8*t\"}}\n"
+          "time: {end: " +
+          std::to_string(100 * steps) + ", step: 100}\n");
+}
+
+struct ModeIRun {
+  int completed = 0;                       ///< steps advanced
+  double pf_min = 1e300, pf_max = -1e300;  ///< over all steps and fracture points [Pa]
+  double worst_balance = 0.0;              ///< relative water balance error
+  double worst_energy_excess = -1e300;     ///< max over steps of (stored - external work) [J/m]
+  Index closures = 0;                      ///< steps where a fracture point's aperture fell to
+                                           ///< the floor after it had opened past 1e-7 m
+  Index broken = 0;
+  std::vector<double> pf_first;  ///< p_f of the first fracture point per step
+  std::vector<double> a_first;   ///< its aperture per step
+};
+
+ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps) {
+  const auto scene = io::parse_scene_text(mode_i_scene(retention, fracture_flow, steps), "m1.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  ModeIRun r;
+  std::vector<double> opened(model.points.size(), 0.0);
+  for (int k = 1; k <= steps; ++k) {
+    std::string why;
+    if (!sim.advance(100.0, &why)) break;
+    r.completed = k;
+    r.worst_balance = std::max(r.worst_balance, std::abs(sim.water_balance_error()));
+    r.worst_energy_excess =
+        std::max(r.worst_energy_excess, sim.stored_energy() - sim.external_work());
+    r.broken = sim.broken_bond_count();
+    if (!fracture_flow) continue;
+    const auto pf = sim.fracture_pressure();
+    const auto af = sim.aperture();
+    bool first = true;
+    for (std::size_t i = 0; i < pf.size(); ++i) {
+      if (std::isnan(pf[i])) continue;
+      if (first) {
+        r.pf_first.push_back(pf[i]);
+        r.a_first.push_back(af[i]);
+        first = false;
+      }
+      r.pf_min = std::min(r.pf_min, pf[i]);
+      r.pf_max = std::max(r.pf_max, pf[i]);
+      if (opened[i] > 1e-7 && af[i] <= 1.0001e-8) ++r.closures;
+      opened[i] = std::max(opened[i], af[i]);
+    }
+  }
+  return r;
+}
+
+TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithCapillaryFractureRetention) {
+  const int steps = 16;
+  const ModeIRun paper = run_mode_i("paper", true, steps);
+  const ModeIRun cap = run_mode_i("capillary", true, steps);
+  const ModeIRun none = run_mode_i("capillary", false, steps);
+  auto show = [](const char* name, const ModeIRun& r) {
+    std::cout << name << ": steps " << r.completed << ", p_f in [" << r.pf_min << ", " << r.pf_max
+              << "] Pa, closures " << r.closures << ", broken " << r.broken << ", max(U - W) "
+              << r.worst_energy_excess << " J/m, water balance " << r.worst_balance
+              << "\n   first fracture point p_f / a per step:";
+    for (std::size_t k = 0; k < r.pf_first.size(); ++k)
+      std::cout << " " << r.pf_first[k] << "/" << r.a_first[k];
+    std::cout << "\n";
+  };
+  show("paper", paper);
+  show("capillary", cap);
+  show("no fracture flow", none);
+  // The paper's retention (issue 4, reproduced): the opening notch sucks water from the
+  // bulk through k = 6e-21 m^2 at ~ -3 MPa; the lagged fracture force S_f p_f closes the
+  // crack past contact, its water is then squeezed at + MPa, which opens it further, and
+  // so on: alternating sign, growing amplitude, the stored energy exceeding the work put
+  // in, bonds breaking everywhere.
+  ASSERT_GE(paper.pf_first.size(), 3u);
+  EXPECT_LT(paper.pf_first[0], -1.0e6);
+  EXPECT_GT(paper.pf_first[1], 1.0e6);
+  EXPECT_LE(paper.a_first[1], 1.0001 * 0.005 * 1e-6) << "closed to the floor aperture";
+  EXPECT_LT(paper.pf_first[2], 3.0 * paper.pf_first[0]);
+  EXPECT_LT(paper.pf_min, -1.0e7);
+  EXPECT_GT(paper.closures, 0);
+  EXPECT_GT(paper.worst_energy_excess, 1.0) << "energy out of nothing";
+  EXPECT_GT(paper.broken, 10 * std::max<Index>(none.broken, 1));
+  // Capillary fracture retention: air enters the open notch, the suction stays below the
+  // leak-off-limited value, the fracture force is a fraction of it, and the run follows
+  // the run without fracture flow.
+  EXPECT_EQ(cap.completed, steps);
+  EXPECT_GT(cap.pf_min, -1.5e6);
+  EXPECT_LT(cap.pf_max, 0.0) << "an opening crack keeps a (small) suction";
+  EXPECT_EQ(cap.closures, 0);
+  EXPECT_LT(cap.worst_energy_excess, 0.0);
+  EXPECT_LT(cap.worst_balance, 1e-10);
+  ASSERT_EQ(none.completed, steps);
+  EXPECT_GT(none.broken, 10) << "the crack grows in the window";
+  EXPECT_NEAR(static_cast<double>(cap.broken), static_cast<double>(none.broken),
+              0.25 * static_cast<double>(none.broken));
+  for (std::size_t k = 1; k < cap.a_first.size(); ++k)
+    EXPECT_GT(cap.a_first[k], 0.5 * cap.a_first[k - 1]) << "step " << k + 1;
 }
 
 }  // namespace

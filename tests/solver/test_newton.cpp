@@ -215,7 +215,8 @@ TEST(Newton, KrylovReuseRefactorizesAfterASlowSolveAndNoneRefactorizesAlways) {
 
 // The default budget: GMRES applications worth one factorization, from the flop counts.
 // A 1D chain's Cholesky costs about as much as a solve, so the budget is its floor of 2:
-// never more than two GMRES applications on one kept factorization.
+// on one kept factorization the first GMRES solve may use 2 applications and later ones
+// at most 2 more than the first in total, i.e. at most 4 + 2 per factorization.
 TEST(Newton, KrylovBudgetFromFlopsRefactorizesCheapFactorizations) {
   Chain sys(100, 1.0, 0.0, 1.0);
   auto lin = linalg::make_linear_solver(cholmod());
@@ -232,7 +233,8 @@ TEST(Newton, KrylovBudgetFromFlopsRefactorizesCheapFactorizations) {
   const auto rep = newton.solve(nl, x);
   ASSERT_TRUE(rep.converged) << rep.failure;
   EXPECT_GE(rep.factorizations, 1);
-  EXPECT_LE(rep.linear_iterations, 2 * (rep.factorizations + 1));
+  EXPECT_LE(rep.linear_iterations, 6 * (rep.factorizations + 1));
+  EXPECT_LT(rep.linear_iterations, 3 * rep.iterations);
 }
 
 TEST(Newton, DirichletDofsKeepTheirValues) {
