@@ -147,6 +147,14 @@ int main(int argc, char** argv) {
       return 0;
     }
 #endif
+    // solver.preconditioner chooses among PETSc's preconditioners (distributed runs);
+    // the single-process cg/gmres use ILUT and honour only auto.
+    if (scene.solver.preconditioner != ppm::io::PreconditionerChoice::automatic)
+      throw ppm::InputError(
+          {ppm::Diagnostic{scene.file, 0, 0, "solver.preconditioner",
+                           "only auto is available in a single-process run (cg/gmres use "
+                           "ILUT); gamg, hypre, jacobi and none are PETSc's, for mpirun -np N "
+                           "ppm-solve with N > 1 (docs/parallel.md)"}});
     if (threads <= 0)
       threads = scene.solver.threads > 0 ? scene.solver.threads : omp_get_num_procs();
     omp_set_num_threads(threads);

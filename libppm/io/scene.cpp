@@ -931,6 +931,10 @@ const Schema<PhysicsSpec>& physics_schema() {
           "fracture_retention", [](auto& p) -> auto& { return p.fracture_retention; },
           {{"capillary", FractureRetentionRule::capillary},
            {"paper", FractureRetentionRule::paper}}),
+      enumeration<PhysicsSpec, FracturePredictor>(
+          "fracture_predictor", [](auto& p) -> auto& { return p.fracture_predictor; },
+          {{"implicit", FracturePredictor::implicit},
+           {"explicit", FracturePredictor::explicit_rate}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);
@@ -1027,6 +1031,7 @@ const Schema<BoundaryConditionSpec>& bc_schema() {
       scalar_condition("pressure", &BoundaryConditionSpec::pressure),
       scalar_condition("water_flux", &BoundaryConditionSpec::water_flux),
       scalar_condition("fracture_pressure", &BoundaryConditionSpec::fracture_pressure),
+      scalar_condition("fracture_injection", &BoundaryConditionSpec::fracture_injection),
   };
   return s;
 }
@@ -1077,6 +1082,13 @@ const Schema<SolverSpec>& solver_schema() {
                                                    {"pcg_bond", LinearSolverChoice::pcg_bond}}),
       number<SolverSpec>("linear_rtol", [](auto& t) -> auto& { return t.linear_rtol; },
                          {.check = in_range(0, 1, false, false)}),
+      enumeration<SolverSpec, PreconditionerChoice>(
+          "preconditioner", [](auto& t) -> auto& { return t.preconditioner; },
+          {{"auto", PreconditionerChoice::automatic},
+           {"gamg", PreconditionerChoice::gamg},
+           {"hypre", PreconditionerChoice::hypre},
+           {"jacobi", PreconditionerChoice::jacobi},
+           {"none", PreconditionerChoice::none}}),
       section<SolverSpec>("factorization",
                           {enumeration<SolverSpec, FactorizationReuseChoice>(
                                "reuse", [](auto& t) -> auto& { return t.reuse; },
@@ -1382,15 +1394,15 @@ void validate_conditions(Context& c, Scene& sc) {
     if (!c.has(path)) continue;
     const bool any_disp = b.displacement[0] || b.displacement[1] || b.displacement[2];
     const bool any_force = b.force_density[0] || b.force_density[1] || b.force_density[2];
-    const bool any_value =
-        any_disp || any_force || b.pressure || b.water_flux || b.fracture_pressure;
+    const bool any_value = any_disp || any_force || b.pressure || b.water_flux ||
+                           b.fracture_pressure || b.fracture_injection;
     const bool any_key = c.has(path + ".displacement") || c.has(path + ".force_density") ||
                          c.has(path + ".pressure") || c.has(path + ".water_flux") ||
-                         c.has(path + ".fracture_pressure");
+                         c.has(path + ".fracture_pressure") || c.has(path + ".fracture_injection");
     if (!any_value && !any_key)
       c.error(c.mark(path), path,
               "a boundary condition needs a value: displacement, force_density, pressure, "
-              "water_flux or fracture_pressure");
+              "water_flux, fracture_pressure or fracture_injection");
     for (const char* vec : {"displacement", "force_density"}) {
       const std::string key = path + "." + vec;
       const auto& comp = std::string(vec) == "displacement" ? b.displacement : b.force_density;
@@ -1433,7 +1445,23 @@ void validate_conditions(Context& c, Scene& sc) {
     if (b.fracture_pressure && !p.fracture_flow)
       c.error(c.mark(path + ".fracture_pressure"), path + ".fracture_pressure",
               "needs physics.fracture_flow: true");
+    if (b.fracture_injection && !p.fracture_flow)
+      c.error(c.mark(path + ".fracture_injection"), path + ".fracture_injection",
+              "needs physics.fracture_flow: true");
+    if (b.fracture_pressure && b.fracture_injection)
+      c.error(c.mark(path + ".fracture_injection"), path + ".fracture_injection",
+              "both a fracture_pressure and a fracture_injection on the same set; give one");
   }
+}
+
+/// solver.preconditioner preconditions a Krylov method: only with linear cg or gmres.
+void validate_solver(Context& c, Scene& sc) {
+  const auto& v = sc.solver;
+  if (v.preconditioner != PreconditionerChoice::automatic && v.linear != LinearSolverChoice::cg &&
+      v.linear != LinearSolverChoice::gmres)
+    c.error(c.mark("solver.preconditioner"), "solver.preconditioner",
+            "a preconditioner other than auto needs solver.linear: cg or gmres (the direct "
+            "solvers and pcg_bond take none)");
 }
 
 void validate_output(Context& c, Scene& sc) {
@@ -1532,6 +1560,7 @@ Scene parse_scene_text(const std::string& text, const std::string& file_name) {
   validate_physics(c, scene);
   validate_conditions(c, scene);
   validate_output(c, scene);
+  validate_solver(c, scene);
   if (!c.errors.empty()) fail(c);
   scene.warnings = format_warnings(c);
   return scene;

@@ -138,6 +138,19 @@ enum class SplitScheme { undrained, drained, fixed_stress };
 /// paper — the material's retention curve as is ((59), (16)).
 enum class FractureRetentionRule { capillary, paper };
 
+/// Fracture pressure the mechanical stage sees (physics.fracture_predictor; issue 4):
+/// implicit — at each trial displacement, p~_f from each fracture point's local water
+///   balance over the step: storage at the trial aperture a_f(u) and leak-off to its bulk
+///   (at p_w,n) implicit, the along-crack flow of t_n explicit
+///   (FractureFlow::undrained_fracture), with its tangent through a_f(u). The fracture
+///   pressure thus answers the trial opening inside the mechanical Newton instead of one
+///   step later;
+/// explicit — the paper's (72), (74), p~_f = p_f,n + dt pdot_f,n, fixed during the stage
+///   (a lag like the drained split's: unstable when crack compliance x fracture stiffness
+///   is large, issue 4).
+/// Only the undrained split uses it; drained and fixed_stress show p_f,n / the iterate.
+enum class FracturePredictor { implicit, explicit_rate };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
@@ -145,6 +158,7 @@ struct PhysicsSpec {
   bool rigid_skeleton = false;  ///< flow only, no displacement unknowns
   SplitScheme split = SplitScheme::undrained;
   FractureRetentionRule fracture_retention = FractureRetentionRule::capillary;
+  FracturePredictor fracture_predictor = FracturePredictor::implicit;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 
@@ -163,9 +177,13 @@ struct BoundaryConditionSpec {
   std::array<std::optional<Expression>, 3> displacement;
   /// Prescribed force density per component [N/m^3].
   std::array<std::optional<Expression>, 3> force_density;
-  std::optional<Expression> pressure;    ///< Dirichlet water pressure [Pa]
-  std::optional<Expression> water_flux;  ///< [kg/(m^3 s)] through a layer, inflow positive
-  std::optional<Expression> fracture_pressure;
+  std::optional<Expression> pressure;           ///< Dirichlet water pressure [Pa]
+  std::optional<Expression> water_flux;         ///< [kg/(m^3 s)] through a layer, inflow positive
+  std::optional<Expression> fracture_pressure;  ///< prescribed fracture pressure [Pa]
+  /// Injection into the fracture space of the set's fracture points [kg/(m^3 s)] per point
+  /// volume, inflow positive (fluid-driven fracture; points that are not, or not yet,
+  /// fracture points receive nothing).
+  std::optional<Expression> fracture_injection;
   SourceLocation where;
 };
 
@@ -182,6 +200,12 @@ struct TimeSpec {
 
 enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
 
+/// solver.preconditioner: of the Krylov solvers (linear: cg / gmres) in distributed runs
+/// (PETSc, docs/parallel.md): auto = GAMG (rigid-body near null space), gamg, hypre
+/// (BoomerAMG), jacobi, none. The single-process path honours only auto (its cg/gmres use
+/// ILUT); ppm-solve refuses another value there with exit 2.
+enum class PreconditionerChoice { automatic, gamg, hypre, jacobi, none };
+
 /// solver.factorization.reuse: when Newton refactorizes (solver/newton.hpp).
 enum class FactorizationReuseChoice { krylov, exact, none };
 
@@ -192,6 +216,7 @@ struct SolverSpec {
   bool line_search = true;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   double linear_rtol = 1e-10;
+  PreconditionerChoice preconditioner = PreconditionerChoice::automatic;
   FactorizationReuseChoice reuse = FactorizationReuseChoice::krylov;
   int refactorize_after = 20;        ///< krylov reuse: GMRES iterations before refactorizing
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step

@@ -107,6 +107,65 @@ void Halo::update_flags(std::vector<std::uint8_t>& local) {
   for (Index k = 0; k < map_.local_dofs; ++k) local[k] = scratch_[k] != 0.0 ? 1 : 0;
 }
 
+bool hypre_available() {
+#ifdef PETSC_HAVE_HYPRE
+  static const bool ok = [] {
+    // A PC on PETSC_COMM_SELF: PCSetType fails for a type that is not registered.
+    PC pc = nullptr;
+    if (PCCreate(PETSC_COMM_SELF, &pc) != 0) return false;
+    PetscPushErrorHandler(PetscIgnoreErrorHandler, nullptr);
+    const PetscErrorCode e = PCSetType(pc, PCHYPRE);
+    PetscPopErrorHandler();
+    PCDestroy(&pc);
+    return e == 0;
+  }();
+  return ok;
+#else
+  return false;
+#endif
+}
+
+namespace {
+
+/// Sets `pc` to the chosen preconditioner; a PETSC_OPTIONS entry under `prefix` wins
+/// (KSPSetFromOptions runs afterwards, and the level smoother is set only when the user
+/// did not choose one).
+void set_preconditioner(PC pc, PcKind kind, const std::string& prefix) {
+  if (kind == PcKind::automatic) kind = hypre_available() ? PcKind::hypre : PcKind::gamg;
+  switch (kind) {
+    case PcKind::hypre:
+      if (!hypre_available())
+        throw InputError({Diagnostic{"", 0, 0, "solver.preconditioner",
+                                     "hypre is not available in this PETSc build (use gamg)"}});
+      petsc_check(PCSetType(pc, PCHYPRE), "PCSetType(hypre)");
+      petsc_check(PCHYPRESetType(pc, "boomeramg"), "PCHYPRESetType");
+      break;
+    case PcKind::gamg: {
+      petsc_check(PCSetType(pc, PCGAMG), "PCSetType(gamg)");
+      for (const auto& [key, value] :
+           {std::pair<std::string, const char*>{"mg_levels_ksp_type", "richardson"},
+            {"mg_levels_pc_type", "sor"}}) {
+        const std::string name = "-" + prefix + key;
+        PetscBool set = PETSC_FALSE;
+        petsc_check(PetscOptionsHasName(nullptr, nullptr, name.c_str(), &set),
+                    "PetscOptionsHasName");
+        if (!set)
+          petsc_check(PetscOptionsSetValue(nullptr, name.c_str(), value), "PetscOptionsSetValue");
+      }
+      break;
+    }
+    case PcKind::jacobi:
+      petsc_check(PCSetType(pc, PCJACOBI), "PCSetType(jacobi)");
+      break;
+    case PcKind::none:
+    case PcKind::automatic:
+      petsc_check(PCSetType(pc, PCNONE), "PCSetType(none)");
+      break;
+  }
+}
+
+}  // namespace
+
 DistributedLinearSolver::DistributedLinearSolver(const DofMap& map,
                                                  const linalg::CsrMatrix& pattern,
                                                  LinearConfig config)
@@ -152,7 +211,7 @@ DistributedLinearSolver::DistributedLinearSolver(const DofMap& map,
     case KrylovKind::gmres:
       petsc_check(KSPSetType(ksp_, config_.kind == KrylovKind::cg ? KSPCG : KSPGMRES),
                   "KSPSetType");
-      petsc_check(PCSetType(pc, PCGAMG), "PCSetType");
+      set_preconditioner(pc, config_.pc, config_.prefix);
       petsc_check(
           KSPSetTolerances(ksp_, config_.rtol, 1e-300, PETSC_DEFAULT, config_.max_iterations),
           "KSPSetTolerances");

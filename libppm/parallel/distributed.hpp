@@ -63,8 +63,20 @@ class Halo {
 
 enum class KrylovKind { direct, cg, gmres };
 
+/// Preconditioner of the Krylov kinds (scene solver.preconditioner). automatic: BoomerAMG
+/// when this PETSc has hypre (robust on the nearly singular tangents of a cracking body,
+/// where GAMG's default Chebyshev smoother made CG fail with DIVERGED_INDEFINITE_PC),
+/// else gamg. gamg: smoothed aggregation with the rigid-body near null space and a
+/// Richardson/SOR level smoother (not Chebyshev, for the same reason). Options given in
+/// PETSC_OPTIONS (prefix mech_ / flow_) override these choices.
+enum class PcKind { automatic, gamg, hypre, jacobi, none };
+
+/// Whether PCHYPRE can be used in this process (compiled in and registered).
+bool hypre_available();
+
 struct LinearConfig {
   KrylovKind kind = KrylovKind::direct;  ///< direct: MUMPS LU (preonly)
+  PcKind pc = PcKind::automatic;         ///< Krylov kinds only
   double rtol = 1e-10;
   int max_iterations = 10000;
   std::string prefix;  ///< PETSc options prefix ("mech_", "flow_"), for PETSC_OPTIONS

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -68,6 +69,31 @@ material::RetentionModel retention_of(const io::Scene& s, const io::MaterialSpec
   return vg;
 }
 
+/// sigma'_0 (simulation.cpp's initial_effective_stress): the scene's value, or with
+/// zero_total_stress the one that cancels the water force, S(p_0) p_0 (design §6.3).
+double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m) {
+  if (!s.initial.zero_total_stress || s.physics.fluid == io::FluidPhysics::none)
+    return s.initial.effective_stress;
+  const double p0 = s.initial.pore_pressure;
+  return material::evaluate(retention_of(s, m), p0).saturation * p0;
+}
+
+PcKind pc_of(io::PreconditionerChoice c) {
+  switch (c) {
+    case io::PreconditionerChoice::gamg:
+      return PcKind::gamg;
+    case io::PreconditionerChoice::hypre:
+      return PcKind::hypre;
+    case io::PreconditionerChoice::jacobi:
+      return PcKind::jacobi;
+    case io::PreconditionerChoice::none:
+      return PcKind::none;
+    case io::PreconditionerChoice::automatic:
+      break;
+  }
+  return PcKind::automatic;
+}
+
 struct DofCondition {
   Index dof;  // local dof
   const Expression* value;
@@ -103,14 +129,18 @@ void check_supported(const io::Scene& s, bool restart) {
     throw InputError({Diagnostic{s.file, 0, 0, "--restart",
                                  "restarting is not supported by the distributed (MPI) path "
                                  "(it writes no checkpoint); run with one process"}});
-  if (s.physics.fluid != io::FluidPhysics::none && !s.physics.rigid_skeleton)
-    throw unsupported(s, "physics.fluid",
-                      "coupled flow and deformation (fluid with a deforming skeleton)");
+  if (s.physics.fluid != io::FluidPhysics::none && !s.physics.rigid_skeleton &&
+      s.physics.split == io::SplitScheme::fixed_stress)
+    throw unsupported(s, "physics.split",
+                      "the fixed_stress split (use undrained, the default, or drained)");
   if (s.physics.fracture_flow) throw unsupported(s, "physics.fracture_flow", "fracture flow");
   if (s.solver.linear == io::LinearSolverChoice::pcg_bond)
     throw unsupported(s, "solver.linear", "pcg_bond (use cg: CG with GAMG)");
   if (s.output.checkpoint_every > 0)
     throw unsupported(s, "output.checkpoint_every", "writing checkpoints");
+  if (s.solver.preconditioner == io::PreconditionerChoice::hypre && !hypre_available())
+    throw InputError({Diagnostic{s.file, 0, 0, "solver.preconditioner",
+                                 "hypre is not available in this PETSc build (use gamg)"}});
 }
 
 /// The mechanical stage on the sub-model: R(u) = f_int(u) + M a(u) - f_ext(t).
@@ -123,14 +153,16 @@ class LocalMechanicalSystem final : public DistributedSystem {
     constrained_.assign(mech.num_dofs(), 0);
   }
   void residual(std::span<const double> x, std::span<double> r) override {
-    mech_.internal_force(x, physics::WaterLoad{}, r);
+    if (water_fn_) water_ = (*water_fn_)(x);
+    mech_.internal_force(x, water_, r);
     const Index n = static_cast<Index>(r.size());
     if (inertia_)
       for (Index i = 0; i < n; ++i) r[i] += mass_[i] * acceleration(x, i);
     for (Index i = 0; i < n; ++i) r[i] -= (*f_ext_)[i];
   }
   void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
-    mech_.tangent(x, physics::WaterLoad{}, a);
+    if (water_fn_) water_ = (*water_fn_)(x);
+    mech_.tangent(x, water_, a);
     if (inertia_) {
       const double c = 2.0 / (beta1_ * dt_ * dt_);
       for (Index i = 0; i < a.rows; ++i) a.val[a.find(i, i)] += c * mass_[i];
@@ -138,9 +170,16 @@ class LocalMechanicalSystem final : public DistributedSystem {
   }
   const linalg::CsrMatrix& pattern() const override { return pattern_; }
   std::uint64_t jacobian_version() const override { return version_; }
-  bool jacobian_depends_on_x() const override { return depends_on_x_; }
+  bool jacobian_depends_on_x() const override { return depends_on_x_ || water_nonlinear_; }
   std::span<const std::uint8_t> constrained() const override { return constrained_; }
   double dirichlet_diagonal() const override { return diag_; }
+  /// The water load as a function of the trial displacement (undrained predictor), as
+  /// simulation.cpp's MechanicalSystem; nonlinear: unsaturated (S(p~) p~ nonlinear in u).
+  void set_water(const std::function<physics::WaterLoad(std::span<const double>)>* fn,
+                 bool nonlinear) {
+    water_fn_ = fn;
+    water_nonlinear_ = nonlinear;
+  }
   double acceleration(std::span<const double> x, Index i) const {
     const double du = x[i] - (*u_n_)[i];
     return 2.0 / (beta1_ * dt_ * dt_) * du - 2.0 / (beta1_ * dt_) * (*v_n_)[i] -
@@ -170,6 +209,9 @@ class LocalMechanicalSystem final : public DistributedSystem {
   std::uint64_t version_ = 1;
   double diag_ = 1.0, dt_ = 0.0, beta1_ = 0.6;
   const std::vector<double>*u_n_ = nullptr, *v_n_ = nullptr, *a_n_ = nullptr, *f_ext_ = nullptr;
+  const std::function<physics::WaterLoad(std::span<const double>)>* water_fn_ = nullptr;
+  physics::WaterLoad water_{};
+  bool water_nonlinear_ = false;
 };
 
 /// The flow stage on the sub-model (rigid skeleton): R(p) of physics::Flow.
@@ -246,7 +288,14 @@ struct ParallelSimulation::Impl {
   std::vector<double> p, pdot, eps_v, vdot, source, source_n, p_new, vdot_new, flow_r, ghost_mask;
   std::vector<DofCondition> pressure_bc, flux_bc;
   double rho_w = 1000.0, mass_error = 0.0, volume_total = 0.0;
-  int flow_iterations = 0;
+  int flow_iterations = 0, flow_factorizations = 0, flow_linear_iterations = 0;
+
+  // Coupled flow-deformation (undrained or drained split, simulation.cpp's begin_flow_step
+  // / flow_stage / commit_flow on the sub-model). Per-point arrays over the local points;
+  // ghosts hold their owners' values after every refresh (halo_p) noted below.
+  io::SplitScheme split = io::SplitScheme::undrained;
+  std::vector<double> trf_n, base, slope, p_tilde, sp, dsp, deps, deps_flow, fbuf;
+  std::function<physics::WaterLoad(std::span<const double>)> water_fn;
 
   double dt_current = 0.0;
   int level = 0, successes_at_level = 0;
@@ -296,7 +345,8 @@ struct ParallelSimulation::Impl {
       for (const auto& ms : s.materials) {
         physics::MechanicsMaterial mm;
         mm.model = ms.model;
-        for (int c = 0; c < dim; ++c) mm.initial_stress[c * dim + c] = s.initial.effective_stress;
+        for (int c = 0; c < dim; ++c)
+          mm.initial_stress[c * dim + c] = initial_effective_stress(s, ms);
         if (std::holds_alternative<material::OrdinaryElastic>(ms.model)) nonlinear = true;
         if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&ms.model))
           if (ce->strain != material::StrainMeasure::small) nonlinear = true;
@@ -376,8 +426,16 @@ struct ParallelSimulation::Impl {
       const double rows = static_cast<double>(map_u->global_dofs);
       system->set_diagonal(rows > 0 && s_diag > 0 ? s_diag / rows : 1.0);
 
+      // As simulation.cpp's auto rule: with water the undrained tangent is non-symmetric
+      // when bonds are cut or breakable or a model is nonlinear; cg then runs as GMRES.
+      bool precut = false;
+      for (const auto c : m.family.precut) precut = precut || c != 0;
+      const bool coupled_nonsymmetric =
+          fluid && (s.physics.split == io::SplitScheme::undrained || nonlinear) &&
+          (fracture || precut || nonlinear);
       LinearConfig lc;
-      lc.kind = krylov_of(s.solver.linear, true);
+      lc.kind = krylov_of(s.solver.linear, !coupled_nonsymmetric);
+      lc.pc = pc_of(s.solver.preconditioner);
       lc.rtol = s.solver.linear_rtol;
       lc.prefix = "mech_";
       if (lc.kind != KrylovKind::direct)
@@ -405,10 +463,14 @@ struct ParallelSimulation::Impl {
                               std::string(tensile_rule ? "tensile" : "paper") + " rule)");
     if (fluid) {
       layout.pressure_unknowns = layout.points;
-      layout.stages.push_back(
-          std::string(s.physics.fluid == io::FluidPhysics::saturated ? "saturated"
-                                                                     : "unsaturated") +
-          " flow (rigid skeleton, beta3 = " + std::to_string(s.time.beta3) + ")");
+      layout.stages.push_back(std::string(s.physics.fluid == io::FluidPhysics::saturated
+                                              ? "saturated"
+                                              : "unsaturated") +
+                              " flow (" +
+                              (rigid                                 ? "rigid skeleton"
+                               : split == io::SplitScheme::undrained ? "undrained split"
+                                                                     : "drained split") +
+                              ", beta3 = " + std::to_string(s.time.beta3) + ")");
     }
     layout.stages.push_back("distributed over " + std::to_string(size) + " MPI ranks");
   }
@@ -483,6 +545,7 @@ struct ParallelSimulation::Impl {
     volume_total = sum_all(vol);
     LinearConfig lc;
     lc.kind = krylov_of(s.solver.linear, false);
+    lc.pc = pc_of(s.solver.preconditioner);
     lc.rtol = s.solver.linear_rtol;
     lc.prefix = "flow_";
     flow_linear = std::make_unique<DistributedLinearSolver>(*map_p, flow_system->pattern(), lc);
@@ -491,6 +554,150 @@ struct ParallelSimulation::Impl {
     no.max_iterations = s.solver.max_iterations;
     no.line_search = s.solver.line_search;
     flow_newton = std::make_unique<DistributedNewton>(no, *map_p, *halo_p, *flow_linear);
+    if (!rigid) setup_coupling(nonlinear);
+  }
+
+  /// The water load of the mechanical stage (simulation.cpp's water_fn): p~ = base +
+  /// slope * (tr F(u) - tr F(u_n)), S(p~) p~ and its slope per point. tr F is right on the
+  /// owned points and the first ghost layer (complete families), which is all the owned
+  /// rows of the residual and tangent read.
+  void setup_coupling(bool nonlinear) {
+    split = scene.physics.split;
+    for (auto* w : {&trf_n, &base, &slope, &p_tilde, &sp, &dsp, &deps, &deps_flow})
+      w->assign(nl, 0.0);
+    fbuf.assign(nl * dim * dim, 0.0);
+    water_fn = [this](std::span<const double> xx) {
+      mech->deformation_gradient(xx, fbuf);
+      for (Index i = 0; i < nl; ++i) {
+        double tr = 0.0;
+        for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
+        deps[i] = tr - trf_n[i];
+        p_tilde[i] = base[i] + slope[i] * deps[i];
+      }
+      flow->saturation_pressure(p_tilde, slope, sp, dsp);
+      for (const auto& pc : pressure_bc) dsp[pc.dof] = 0.0;
+      physics::WaterLoad w;
+      w.saturation_pressure = sp;
+      w.d_saturation_pressure_d_volumetric_strain = dsp;
+      return w;
+    };
+    system->set_water(&water_fn, nonlinear);
+  }
+
+  /// simulation.cpp's begin_flow_step: the undrained predictor's coefficients (71)-(73)
+  /// and tr F(u_n). The base reads the divergence at p_n, which is right on the owned
+  /// points only (a ghost's needs the gradients one layer further out): refreshed from the
+  /// owners. False on every rank when a storage coefficient is not positive on any.
+  bool begin_flow_step(double dt, double t1, std::string* why) {
+    physics::UndrainedStep us;
+    us.dt = dt;
+    us.beta3 = scene.time.beta3;
+    us.pressure_n = p;
+    us.pressure_rate_n = pdot;
+    us.volumetric_strain_n = eps_v;
+    us.volumetric_rate_n = vdot;
+    us.source_n = source_n;
+    us.explicit_flow = split == io::SplitScheme::undrained;
+    std::string msg;
+    try {
+      flow->undrained_coefficients(us, base, slope);
+    } catch (const NumericalError& e) {
+      msg = e.what();
+    }
+    if (max_all(msg.empty() ? 0.0 : 1.0) > 0) {
+      if (why)
+        *why =
+            "flow predictor at t = " + std::to_string(t1) + ": " +
+            (msg.empty() ? std::string("storage coefficient not positive on another rank") : msg);
+      return false;
+    }
+    halo_p->update(base);
+    if (split == io::SplitScheme::drained) {
+      base = p;
+      std::fill(slope.begin(), slope.end(), 0.0);
+    } else {
+      system->bump_version();  // the coupling slope moves with the porosity
+    }
+    for (const auto& pc : pressure_bc) {
+      base[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+      slope[pc.dof] = 0.0;
+    }
+    mech->deformation_gradient(u, fbuf);
+    for (Index i = 0; i < nl; ++i) {
+      double tr = 0.0;
+      for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
+      trf_n[i] = tr;
+    }
+    return true;
+  }
+
+  /// simulation.cpp's flow_stage on the converged displacement x (undrained / drained: no
+  /// fixed-stress lag). d eps_v and p~ are refreshed from the owners first (tr F of the
+  /// outer ghost layer is truncated), so the flow Newton starts from consistent ghosts.
+  bool flow_stage_coupled(double dt, double t1, std::string* why) {
+    water_fn(x);
+    halo_p->update(deps);
+    halo_p->update(p_tilde);
+    const double b3 = scene.time.beta3;
+    for (Index i = 0; i < nl; ++i) {
+      deps_flow[i] = deps[i];
+      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+    }
+    evaluate_sources(t1, source);
+    physics::FlowStep fs;
+    fs.dt = dt;
+    fs.pressure_n = p;
+    fs.volumetric_strain_n = eps_v;
+    fs.volumetric_rate = vdot_new;
+    fs.source = source;
+    flow_system->set_step(fs);
+    p_new = p_tilde;
+    for (const auto& pc : pressure_bc) p_new[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
+    auto no = flow_newton->options();
+    no.atol = 1e-14 * volume_total;
+    flow_newton->set_options(no);
+    const auto nr = flow_newton->solve(*flow_system, p_new);
+    flow_iterations = nr.iterations;
+    flow_factorizations = nr.factorizations;
+    flow_linear_iterations = nr.linear_iterations;
+    if (!nr.converged) {
+      if (why) {
+        std::ostringstream os;
+        os << "flow Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
+        if (nr.worst_dof >= 0) os << "; worst residual at point " << nr.worst_dof;
+        *why = os.str();
+      }
+      return false;
+    }
+    flow->residual(p_new, fs, flow_r);
+    // Water balance over the owned points (ghosts masked out: no pore space).
+    std::vector<double> mask0(nl), mask1(nl);
+    for (Index i = 0; i < nl; ++i) {
+      mask0[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
+      mask1[i] = lm.owned[i] ? eps_v[i] + deps_flow[i] : ghost_mask[i];
+    }
+    const double m1 = sum_all(flow->water_mass(p_new, mask1));
+    const double m0 = sum_all(flow->water_mass(p, mask0));
+    double supplied = 0.0;
+    const auto& cons = flow_system->constrained();
+    for (Index i : lm.owned_points) {
+      supplied += dt * rho_w * lm.points.volume[i] * source[i];
+      if (cons[i]) supplied += rho_w * flow_r[i];
+    }
+    supplied = sum_all(supplied);
+    mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
+    return true;
+  }
+
+  void commit_flow(double dt) {
+    const double b3 = scene.time.beta3;
+    for (Index i = 0; i < nl; ++i) {
+      pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
+      eps_v[i] += deps_flow[i];
+    }
+    p.swap(p_new);
+    vdot.swap(vdot_new);
+    source_n = source;
   }
 
   void evaluate_sources(double time, std::vector<double>& out) const {
@@ -696,6 +903,7 @@ struct ParallelSimulation::Impl {
     auto no = newton->options();
     no.atol = absolute_floor();
     newton->set_options(no);
+    if (fluid && !begin_flow_step(dt, t1, why)) return false;
     std::vector<std::uint8_t> broken_start;
     const bool staggered = scene.time.staggered && fracture;
     if (fracture) broken_start = broken;
@@ -707,6 +915,7 @@ struct ParallelSimulation::Impl {
         std::fill(newly.begin(), newly.end(), 0);
         mech->update_bonds(broken);
         system->bump_version();
+        if (fluid) flow->update_bonds(broken);
       }
     };
     for (int pass = 0;; ++pass) {
@@ -741,6 +950,17 @@ struct ParallelSimulation::Impl {
       mech->update_bonds(broken);
       system->bump_version();
     }
+    if (fluid) {
+      // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
+      if (new_total > 0) flow->update_bonds(broken);
+      if (!flow_stage_coupled(dt, t1, why)) {
+        revert_bonds();
+        return false;
+      }
+      rep.newton_iterations_flow = flow_iterations;
+      rep.factorizations += flow_factorizations;
+      rep.linear_iterations += flow_linear_iterations;
+    }
     if (fracture) commit_bonds();
     system->residual(x, r);
     double dw = 0.0;
@@ -771,6 +991,7 @@ struct ParallelSimulation::Impl {
     }
     u.swap(x);
     residual_n = r;
+    if (fluid) commit_flow(dt);
     double peak = 0.0;
     for (Index i : map_u->owned_local) peak = std::max({peak, std::abs(r[i]), std::abs(f_ext[i])});
     force_peak = std::max(force_peak, max_all(peak));

@@ -14,9 +14,10 @@
 // Supported subset (check_supported refuses the rest with an InputError naming the key):
 // dry mechanics (quasi-static or implicit Newmark, correspondence or ordinary, bond
 // breakage with either rule, staggered re-solves, gravity, displacement and force
-// conditions) and flow on a rigid skeleton (saturated or unsaturated, pressure and flux
-// conditions). Not supported: coupled flow-deformation, fracture flow, pcg_bond,
-// checkpoints and --restart.
+// conditions), flow on a rigid skeleton (saturated or unsaturated, pressure and flux
+// conditions) and coupled flow-deformation with the undrained (default) or drained split.
+// Not supported: the fixed_stress split, fracture flow, pcg_bond, checkpoints and
+// --restart.
 #pragma once
 
 #include <memory>

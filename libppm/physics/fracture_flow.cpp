@@ -188,6 +188,29 @@ struct FractureFlow::Impl {
     rs.d_relative_permeability *= lam;
     return rs;
   }
+  /// Crack normal at fracture point i from its broken bonds (header comment: their mean
+  /// direction when they lie on one side, else the principal axis); false without any.
+  bool crack_normal(Index i, Eigen::Vector3d& nrm) const {
+    Eigen::Matrix3d mm = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Index nbk = 0;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (!broken[b]) continue;
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      for (int a = 0; a < dim; ++a) x[a] = xi[b * dim + a] / len[b];
+      mm += x * x.transpose();
+      mean += x;
+      ++nbk;
+    }
+    if (nbk == 0) return false;
+    if (mean.norm() >= 0.3 * static_cast<double>(nbk)) {
+      nrm = mean.normalized();
+    } else {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(mm);
+      nrm = es.eigenvectors().col(2);
+    }
+    return true;
+  }
   void update_damage();
   void grow_set();
   void rebuild_geometry();
@@ -753,26 +776,9 @@ void FractureFlow::aperture(std::span<const double> u, std::span<double> out) co
 #pragma omp parallel for num_threads(m.nt) schedule(static)
   for (Index f = 0; f < m.pf(); ++f) {
     const Index i = m.fpts[f];
-    Eigen::Matrix3d mm = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    Index nbk = 0;
-    for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
-      if (!m.broken[b]) continue;
-      Eigen::Vector3d x = Eigen::Vector3d::Zero();
-      for (int a = 0; a < dim; ++a) x[a] = m.xi[b * dim + a] / m.len[b];
-      mm += x * x.transpose();
-      mean += x;
-      ++nbk;
-    }
-    out[f] = 0.0;
-    if (nbk == 0) continue;
     Eigen::Vector3d nrm;
-    if (mean.norm() >= 0.3 * static_cast<double>(nbk)) {
-      nrm = mean.normalized();
-    } else {
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(mm);
-      nrm = es.eigenvectors().col(2);
-    }
+    out[f] = 0.0;
+    if (!m.crack_normal(i, nrm)) continue;
     double sum = 0.0;
     Index used = 0;
     for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
@@ -795,6 +801,138 @@ void FractureFlow::aperture(std::span<const double> u, std::span<double> out) co
     }
     out[f] = used > 0 ? sum / static_cast<double>(used) : 0.0;
   }
+}
+
+void FractureFlow::aperture_gradient(std::span<double> per_bond) const {
+  const Impl& m = *impl_;
+  const int dim = m.dim;
+  if (static_cast<Index>(per_bond.size()) != m.fam.num_bonds() * dim) {
+    fail("aperture_gradient needs one dim-vector per bond");
+  }
+  std::fill(per_bond.begin(), per_bond.end(), 0.0);
+  const bool paper = m.opt.aperture_rule == ApertureRule::paper;
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index f = 0; f < m.pf(); ++f) {
+    const Index i = m.fpts[f];
+    Eigen::Vector3d nrm;
+    if (!m.crack_normal(i, nrm)) continue;
+    Index used = 0;
+    for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
+      if (!m.broken[b]) continue;
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      for (int a = 0; a < dim; ++a) x[a] = m.xi[b * dim + a];
+      Eigen::Vector3d c;
+      if (paper) {
+        c = x / m.len[b];
+      } else {
+        const double side = x.dot(nrm);
+        if (std::abs(side) <= 1e-9 * m.len[b]) continue;
+        c = side > 0.0 ? nrm : Eigen::Vector3d(-nrm);
+      }
+      for (int a = 0; a < dim; ++a) per_bond[b * dim + a] = c[a];
+      ++used;
+    }
+    if (used == 0) continue;
+    const double inv = 1.0 / static_cast<double>(used);
+    for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b)
+      for (int a = 0; a < dim; ++a) per_bond[b * dim + a] *= inv;
+  }
+}
+
+double FractureFlow::fracture_mass_density(Index f, double p, double a) const {
+  const Impl& m = *impl_;
+  if (f < 0 || f >= m.pf()) fail("fracture unknown out of range");
+  const Constants& c = m.mat(m.fpts[f]);
+  return m.scale(a) * m.fracture_state(c, p, a).saturation * (1.0 + p / c.kw);
+}
+
+FractureFlow::UndrainedFracture FractureFlow::undrained_fracture(
+    Index f, const FractureBalance& bal, double a, double start,
+    const double* fixed_pressure) const {
+  const Impl& m = *impl_;
+  if (f < 0 || f >= m.pf()) fail("fracture unknown out of range");
+  if (!(a > 0.0) || !std::isfinite(a)) fail("fracture predictor needs a positive aperture");
+  const Index i = m.fpts[f];
+  const Constants& c = m.mat(i);
+  const double vol = m.pts.volume[i];
+  const double ca = m.scale(a);
+  const double dca = m.opt.scale == FractureScale::band ? 1.0 / m.hb : 0.0;
+  const bool capillary =
+      m.opt.retention_rule == FractureRetention::capillary && c.suction_scale > 0.0;
+  const bool leaky = bal.dt > 0.0;
+  // R(p) / V and its p-derivative at fixed a (increasing: storage and leak-off both grow).
+  auto eval = [&](double p, material::RetentionState& rs, double& g, double& gp) {
+    rs = m.fracture_state(c, p, a);
+    g = ca * rs.saturation * (1.0 + p / c.kw) - bal.mass_n;
+    gp = ca * (rs.d_saturation * (1.0 + p / c.kw) + rs.saturation / c.kw);
+    if (leaky) {
+      double l, dw, dfp;
+      m.leak(f, bal.bulk_pressure, p, l, dw, dfp);
+      g += bal.dt * (bal.inflow_n - l) / vol;
+      gp -= bal.dt * dfp / vol;
+    }
+  };
+  UndrainedFracture out;
+  material::RetentionState rs;
+  double p = 0.0, g = 0.0, gp = 0.0;
+  if (fixed_pressure) {
+    p = *fixed_pressure;
+    eval(p, rs, g, gp);
+  } else if (!leaky && (c.saturated || (eval(0.0, rs, g, gp), g <= 0.0))) {
+    // Fixed water on the saturated branch (S_f = 1 at every p for a saturated material,
+    // S_sat for p >= 0 otherwise): m_f = c(a) S_f (1 + p/K_w), closed form (p > -K_w).
+    eval(0.0, rs, g, gp);
+    p = c.kw * (bal.mass_n / (ca * rs.saturation) - 1.0);
+    eval(p, rs, g, gp);
+  } else {
+    // Safeguarded Newton on a bracket [lo, hi] of the increasing R (bisection when a step
+    // leaves it); the bracket grows upwards from max(start, 0) until R >= 0.
+    double lo = -0.5 * c.kw, hi = std::max(start, 0.0);
+    material::RetentionState rlo;
+    double glo, gplo;
+    eval(lo, rlo, glo, gplo);
+    if (glo >= 0.0) {
+      out.bounded = true;
+      p = lo;
+      rs = rlo;
+    } else {
+      double ghi, gphi;
+      material::RetentionState rhi;
+      eval(hi, rhi, ghi, gphi);
+      for (int k = 0; ghi < 0.0 && k < 200; ++k) {
+        lo = hi;
+        hi = 2.0 * hi + 1e5;
+        eval(hi, rhi, ghi, gphi);
+      }
+      p = std::clamp(start, lo, hi);
+      const double tol = 1e-13 * std::max(bal.mass_n, ca);
+      for (int it = 0; it < 200; ++it) {
+        eval(p, rs, g, gp);
+        if (std::abs(g) <= tol) break;
+        if (g > 0.0) {
+          hi = p;
+        } else {
+          lo = p;
+        }
+        if (hi - lo <= 1e-15 * std::max(std::abs(lo), std::abs(hi))) break;
+        double next = gp > 0.0 ? p - g / gp : 0.5 * (lo + hi);
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        p = next;
+      }
+    }
+  }
+  out.pressure = p;
+  out.load = rs.saturation * p;
+  if (out.bounded) return out;
+  // dS_f/da at fixed p: capillary S_f = S(lambda p) with lambda proportional to a.
+  const double dsa = capillary ? rs.d_saturation * p / a : 0.0;
+  double dpa = 0.0;
+  if (!fixed_pressure && gp > 0.0) {
+    const double ga = (dca * rs.saturation + ca * dsa) * (1.0 + p / c.kw);  // dR/da / V
+    dpa = -ga / gp;
+  }
+  out.d_load_d_aperture = (rs.saturation + p * rs.d_saturation) * dpa + p * dsa;
+  return out;
 }
 
 void FractureFlow::set_aperture(std::span<const double> a_f) {

@@ -187,6 +187,40 @@ class FractureFlow {
   void aperture(std::span<const double> u, std::span<double> out) const;
   /// The aperture the flow uses: max(raw, aperture_floor d).
   double flow_aperture(double raw) const;
+  /// d raw aperture / d u per bond (P x dim, every bond; zero except on the broken bonds
+  /// a fracture point's aperture uses): both rules are linear in u for a fixed bond state,
+  /// raw a_f,i = sum over bonds b = (i -> j) of c_b . (u_j - u_i) (+ a constant for the
+  /// paper rule), so this is exact and constant until update_bonds().
+  void aperture_gradient(std::span<double> per_bond) const;
+
+  /// Fracture water per point volume m_f(p, a) of unknown f (header comment) [-].
+  double fracture_mass_density(Index f, double p, double a) const;
+
+  /// The local fracture water balance of one step for the mechanical stage (scene key
+  /// physics.fracture_predictor: implicit): the fracture row of (86) without the
+  /// along-crack flow's dependence on p_f,
+  ///   R(p) = V_i [m_f(p, a) - mass_n] + dt [inflow_n - L_i(bulk_pressure, p)] = 0,
+  /// storage at the trial aperture a and leak-off (55) implicit, the along-crack term of
+  /// t_n explicit (fracture_divergence at p_f,n). dt = 0: the fracture water is fixed.
+  struct FractureBalance {
+    double mass_n = 0.0;         ///< m_f(p_f,n, a_f,n) [-]
+    double dt = 0.0;             ///< [s]
+    double bulk_pressure = 0.0;  ///< p_w of the point for the leak-off [Pa]
+    double inflow_n = 0.0;       ///< fracture_divergence at p_f,n [m^3/s]
+  };
+  /// p~ solving the balance at flow aperture a, the load S_f(p~, a) p~ and its
+  /// derivative along a (the balance held). `fixed_pressure` (a fracture-pressure
+  /// condition): p~ is given and only S_f moves with a. p~ is bounded below by -K_w / 2
+  /// (no solution above: the fracture cannot hold so little water): there the slope is
+  /// zero and `bounded` is set. Safeguarded Newton from `start`.
+  struct UndrainedFracture {
+    double pressure = 0.0;           ///< p~_f [Pa]
+    double load = 0.0;               ///< S_f p~_f [Pa]
+    double d_load_d_aperture = 0.0;  ///< d(S_f p~_f)/d a with R held at 0 [Pa/m]
+    bool bounded = false;
+  };
+  UndrainedFracture undrained_fracture(Index f, const FractureBalance& balance, double a,
+                                       double start, const double* fixed_pressure = nullptr) const;
 
   /// Sets a_f (flow apertures, one per unknown) for the next residual/tangent calls.
   void set_aperture(std::span<const double> a_f);

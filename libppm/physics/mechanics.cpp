@@ -233,23 +233,25 @@ struct Mechanics::Impl {
   DegeneratePoints degenerate;
 
   // Per-call scratch (allocated once; makes concurrent calls on one object unsafe).
-  mutable std::vector<double> fm;            ///< [n*dim*dim] F
-  mutable std::vector<double> pm;            ///< [n*dim*dim] P
-  mutable std::vector<double> wt;            ///< [n*dim*dim] water factor W
-  mutable std::vector<double> am;            ///< [n*dim^4] dP/dF
-  mutable std::vector<double> awm;           ///< [n*dim^4] (S p) dW/dF
-  mutable std::vector<std::uint8_t> has_aw;  ///< [n]
-  mutable std::vector<double> theta;         ///< [n]
-  mutable std::vector<double> zord;          ///< [n*dim] sum_j rho omega V_j |xi| n_ij
-  mutable std::vector<double> bn;            ///< [nb*dim] Y/|Y| (ordinary points)
-  mutable std::vector<double> by;            ///< [nb] |Y|
-  mutable std::vector<double> be;            ///< [nb] e
-  mutable std::vector<double> sp;            ///< [n] S p
-  mutable std::vector<double> dsp;           ///< [n] d(S p)/d eps_v (undrained coupling)
-  mutable std::vector<double> wpoint;        ///< [n] energy density
-  mutable bool has_dsp = false;              ///< the last water load carried a slope
+  mutable std::vector<double> fm;               ///< [n*dim*dim] F
+  mutable std::vector<double> pm;               ///< [n*dim*dim] P
+  mutable std::vector<double> wt;               ///< [n*dim*dim] water factor W
+  mutable std::vector<double> am;               ///< [n*dim^4] dP/dF
+  mutable std::vector<double> awm;              ///< [n*dim^4] (S p) dW/dF
+  mutable std::vector<std::uint8_t> has_aw;     ///< [n]
+  mutable std::vector<double> theta;            ///< [n]
+  mutable std::vector<double> zord;             ///< [n*dim] sum_j rho omega V_j |xi| n_ij
+  mutable std::vector<double> bn;               ///< [nb*dim] Y/|Y| (ordinary points)
+  mutable std::vector<double> by;               ///< [nb] |Y|
+  mutable std::vector<double> be;               ///< [nb] e
+  mutable std::vector<double> sp;               ///< [n] S p
+  mutable std::vector<double> dsp;              ///< [n] d(S p)/d eps_v (undrained coupling)
+  mutable std::vector<double> wpoint;           ///< [n] energy density
+  mutable bool has_dsp = false;                 ///< the last water load carried a slope
   mutable const std::uint8_t* fbond = nullptr;  ///< WaterLoad::fracture_bond (null: none)
   mutable const double* fsp = nullptr;          ///< WaterLoad::fracture_saturation_pressure
+  mutable const double* fdq = nullptr;     ///< WaterLoad::d_fracture_saturation_pressure_d_aperture
+  mutable const double* fagrad = nullptr;  ///< WaterLoad::fracture_aperture_gradient
   bool any_ordinary = false;
 
   // Tangent pattern (built lazily, once).
@@ -287,6 +289,20 @@ struct Mechanics::Impl {
   void neighbor_tangent(Index j, Index r, double fac, double* buf, const Index* slot_of) const;
   template <int D>
   void coupling_tangent(Index i, double* buf, const Index* slot_of) const;
+  template <int D>
+  void fracture_tangent(Index i, double* buf, const Index* slot_of) const;
+  /// The water-force direction of point k on bond b per unit load: T_w = q omega (this).
+  template <int D>
+  void water_direction(Index k, Index b, double* out) const {
+    double a[D];
+    matvec<D>(kinv_w.data() + k * D * D, xi.data() + b * D, a);
+    if (kind[k] == Kind::small || kind[k] == Kind::neo_hookean) {
+      matvec<D>(wt.data() + k * D * D, a, out);
+    } else {
+      for (int c = 0; c < D; ++c) out[c] = a[c];
+    }
+    for (int c = 0; c < D; ++c) out[c] *= omega[b];
+  }
   void build_pattern() const;
 
   double ordinary_t(Index k, Index b, double e) const {
@@ -527,11 +543,25 @@ void Mechanics::Impl::set_water(const WaterLoad& water) const {
   }
   fbond = nullptr;
   fsp = nullptr;
+  fdq = nullptr;
+  fagrad = nullptr;
+  if (!water.d_fracture_saturation_pressure_d_aperture.empty()) {
+    if (water.fracture_bond.empty() ||
+        static_cast<Index>(water.d_fracture_saturation_pressure_d_aperture.size()) != n ||
+        static_cast<Index>(water.fracture_aperture_gradient.size()) != nb * dim) {
+      throw InputError("",
+                       "mechanics: the fracture load slope needs the fracture bonds, one "
+                       "value per point and one aperture gradient per bond");
+    }
+    fdq = water.d_fracture_saturation_pressure_d_aperture.data();
+    fagrad = water.fracture_aperture_gradient.data();
+  }
   if (!water.fracture_bond.empty()) {
     if (static_cast<Index>(water.fracture_bond.size()) != nb ||
         static_cast<Index>(water.fracture_saturation_pressure.size()) != n) {
-      throw InputError("", "mechanics: fracture water load needs one flag per bond and one "
-                           "value per point");
+      throw InputError("",
+                       "mechanics: fracture water load needs one flag per bond and one "
+                       "value per point");
     }
     fbond = water.fracture_bond.data();
     fsp = water.fracture_saturation_pressure.data();
@@ -1117,6 +1147,59 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
   }
 }
 
+// Adds the undrained fracture-load rows of point i (WaterLoad::
+// d_fracture_saturation_pressure_d_aperture): the fracture water part of
+//   f_int,i = V_i sum_j V_j [Gf_b q_i tw_i<b> - Gf_r q_j tw_j<r>]   (tw: water_direction)
+// with q_k = q_k(a_k(u)), d a_k / d u_l = c_d for the bonds d = (k -> l), -sum_d c_d at k,
+// gains V_i (sum_b Gf_b V_j tw_i<b>) (x) dq_i and -V_i V_j tw_j<r> (x) dq_j per flagged bond.
+template <int D>
+void Mechanics::Impl::fracture_tangent(Index i, double* buf, const Index* slot_of) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  auto blk = [&](Index p) { return buf + slot_of[p] * D2; };
+  // Adds dq_k/da_k v (x) d a_k / d u over the closed family of point k.
+  auto spread = [&](Index k, const double* v) {
+    const double dq = fdq[k];
+    double own[D] = {};
+    for (Index d = fam.begin(k); d < fam.end(k); ++d) {
+      const double* c = fagrad + d * D;
+      bool any = false;
+      for (int q = 0; q < D; ++q) any = any || c[q] != 0.0;
+      if (!any) continue;
+      double* kb = blk(fam.neighbors[d]);
+      for (int x = 0; x < D; ++x)
+        for (int q = 0; q < D; ++q) kb[x * D + q] += dq * v[x] * c[q];
+      for (int q = 0; q < D; ++q) own[q] += c[q];
+    }
+    double* kk = blk(k);
+    for (int x = 0; x < D; ++x)
+      for (int q = 0; q < D; ++q) kk[x * D + q] -= dq * v[x] * own[q];
+  };
+  const double vi = vol[i];
+  if (fdq[i] != 0.0) {
+    double v[D] = {};
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (!fbond[b]) continue;
+      double w[D];
+      water_direction<D>(i, b, w);
+      const double vj = vol[fam.neighbors[b]];
+      for (int x = 0; x < D; ++x) v[x] += vj * w[x];
+    }
+    for (int x = 0; x < D; ++x) v[x] *= vi;
+    spread(i, v);
+  }
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    const Index j = fam.neighbors[b];
+    const Index r = fam.reverse[b];
+    if (!fbond[r] || fdq[j] == 0.0) continue;
+    double w[D];
+    water_direction<D>(j, r, w);
+    const double c = -vi * vol[j];
+    for (int x = 0; x < D; ++x) w[x] *= c;
+    spread(j, w);
+  }
+}
+
 void Mechanics::Impl::build_pattern() const {
   if (have_pattern) return;
   adj_off.assign(n + 1, 0);
@@ -1200,6 +1283,7 @@ void Mechanics::Impl::tangent_rows(linalg::CsrMatrix& k) const {
       neighbor_tangent<D>(j, fam.reverse[b], vi * vol[j], buf, slot_of);
     }
     if (has_dsp) coupling_tangent<D>(i, buf, slot_of);
+    if (fdq) fracture_tangent<D>(i, buf, slot_of);
     for (int x = 0; x < D; ++x) {
       double* out = k.val.data() + k.row_ptr[i * D + x];
       for (Index s = 0; s < na; ++s)
@@ -1292,8 +1376,9 @@ void Mechanics::tangent(std::span<const double> u, const WaterLoad& water,
       if (m.kind[i] != Kind::neo_hookean) continue;
       for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
         if (m.fbond[b]) {
-          throw InputError("", "mechanics: the fracture water force is not available with the "
-                               "neo-Hookean model");
+          throw InputError("",
+                           "mechanics: the fracture water force is not available with the "
+                           "neo-Hookean model");
         }
       }
     }

@@ -53,11 +53,20 @@ struct WaterLoad {
   /// Gamma_force bonds (both ends fracture points, the bond broken). On a flagged bond
   /// b = (i -> j) the kernel takes fracture_saturation_pressure[i] = S_f p_f (one value per
   /// point) instead of S_r p_w, same kernel and sign: T_f = omega (S_f p_f) W K^-1 xi. The
-  /// fracture pressure is the predictor (74), independent of u, so the undrained slope
-  /// does not act on flagged bonds. Empty: no fracture water (the previous behaviour,
+  /// bulk undrained slope does not act on flagged bonds (their load has its own slope,
+  /// below). Empty: no fracture water (the previous behaviour,
   /// bitwise). tangent() refuses flagged bonds at neo-Hookean points (InputError).
   std::span<const std::uint8_t> fracture_bond{};
   std::span<const double> fracture_saturation_pressure{};
+  /// Undrained fracture predictor (physics.fracture_predictor: undrained; issue 4): the
+  /// fracture load q_i = S_f p~_f of point i moves with its aperture a_i(u), which is
+  /// linear in u for a fixed bond state: a_i = sum over bonds b = (i -> j) of
+  /// c_b . (u_j - u_i) (+ const). Per point dq_i/da_i [Pa/m] (0: fixed load) and per bond
+  /// c_b (nb x dim, FractureFlow::aperture_gradient). When given, tangent() adds the
+  /// derivative of the fracture water force through q(a(u)) (a rank-1 term per fracture
+  /// point over its family); internal_force() does not read them. Empty: fixed load.
+  std::span<const double> d_fracture_saturation_pressure_d_aperture{};
+  std::span<const double> fracture_aperture_gradient{};
 };
 
 /// Points whose shape tensor was degenerate at the last update_bonds().

@@ -333,10 +333,20 @@ struct Simulation::Impl {
   std::vector<double> pf_tilde;       // predictor (74) (fixed_stress: latest iterate)
   std::vector<double> fsp;            // [N] S_f p~_f at fracture points (mechanical stage)
   std::vector<std::uint8_t> gforce;   // [nnz] Gamma_force of the mechanical stage
+  // Implicit fracture predictor (physics.fracture_predictor: implicit, undrained split):
+  // per unknown the local water balance of the step, a Dirichlet value or NaN, the raw
+  // trial aperture; per point d(S_f p~_f)/d a_f; per bond d a_f / d u.
+  bool fracture_undrained = false;
+  std::vector<physics::FractureFlow::FractureBalance> fbalance;
+  bool fracture_load_frozen = false;  // after the mechanical stage: keep its converged load
+  std::vector<double> fpf_fixed, af_trial, fdq, fagrad, finflow;
   std::vector<double> fx, fx_r, pf_new, pf_n_step, af_n_step, af_new, af_raw;
   std::vector<std::uint8_t> fcreated;
-  std::vector<DofCondition> fracture_bc;  // dof = point index
-  std::vector<Index> fbc_of_point;        // [N] index into fracture_bc or -1
+  std::vector<DofCondition> fracture_bc;   // dof = point index
+  std::vector<Index> fbc_of_point;         // [N] index into fracture_bc or -1
+  std::vector<DofCondition> fracture_inj;  // fracture_injection [kg/(m^3 s)], dof = point
+  std::vector<Index> finj_of_point;        // [N] index into fracture_inj or -1
+  std::vector<double> fsource;             // [P_f] s_f of the flow stage [1/s]
   double fracture_mass_new = 0.0;
   Index flow_pattern_version = -1;
   // Step controller (part of the checkpointed state).
@@ -637,8 +647,13 @@ struct Simulation::Impl {
       w.saturation_pressure = sp;
       w.d_saturation_pressure_d_volumetric_strain = dsp;
       if (ff) {
+        if (fracture_undrained && !fracture_load_frozen) undrained_fracture_load(x);
         w.fracture_bond = gforce;
         w.fracture_saturation_pressure = fsp;
+        if (fracture_undrained) {
+          w.d_fracture_saturation_pressure_d_aperture = fdq;
+          w.fracture_aperture_gradient = fagrad;
+        }
       }
       return w;
     };
@@ -675,12 +690,19 @@ struct Simulation::Impl {
                                                  opt);
     ff->update_bonds(broken);
     fbc_of_point.assign(n_points, -1);
+    finj_of_point.assign(n_points, -1);
     for (const auto& bc : s.boundary_conditions) {
-      if (!bc.fracture_pressure) continue;
       for (Index q : m.sets.at(bc.set)) {
         const double* xq = m.points.coords(q);
-        fbc_of_point[q] = static_cast<Index>(fracture_bc.size());
-        fracture_bc.push_back({q, &*bc.fracture_pressure, xq[0], xq[1], dim == 3 ? xq[2] : 0.0});
+        const double zq = dim == 3 ? xq[2] : 0.0;
+        if (bc.fracture_pressure) {
+          fbc_of_point[q] = static_cast<Index>(fracture_bc.size());
+          fracture_bc.push_back({q, &*bc.fracture_pressure, xq[0], xq[1], zq});
+        }
+        if (bc.fracture_injection) {
+          finj_of_point[q] = static_cast<Index>(fracture_inj.size());
+          fracture_inj.push_back({q, &*bc.fracture_injection, xq[0], xq[1], zq});
+        }
       }
     }
     const auto& fp = ff->fracture_points();
@@ -693,6 +715,14 @@ struct Simulation::Impl {
     fracture_mass_n = ff->fracture_water_mass(pf);
     fsp.assign(n_points, 0.0);
     gforce.assign(n_bonds, 0);
+    fracture_undrained = s.physics.split == io::SplitScheme::undrained &&
+                         s.physics.fracture_predictor == io::FracturePredictor::implicit;
+    if (fracture_undrained) {
+      fdq.assign(n_points, 0.0);
+      fagrad.assign(n_bonds * dim, 0.0);
+      // The fracture load is nonlinear in u (1/a_f, S_f(p, a_f)): Newton refactorizes.
+      system->set_water(&water_fn, true);
+    }
     flow_system->set_fracture(ff.get());
     layout.fracture_pressure_unknowns = nf;
     std::ostringstream os;
@@ -701,12 +731,47 @@ struct Simulation::Impl {
     layout.stages.push_back(os.str());
   }
 
+  /// s_f [1/s] of every fracture unknown at `time` (fracture_injection / rho_w; 0 where none).
+  void fracture_sources(double time) {
+    const auto& fp = ff->fracture_points();
+    fsource.assign(fp.size(), 0.0);
+    for (std::size_t f = 0; f < fp.size(); ++f) {
+      const Index k = finj_of_point[fp[f]];
+      if (k < 0) continue;
+      const auto& c = fracture_inj[k];
+      fsource[f] = (*c.value)(time, c.x, c.y, c.z) / rho_w;
+    }
+  }
+
   /// The prescribed fracture pressure of point q at `time`, or `otherwise`.
   double fracture_value(Index q, double time, double otherwise) const {
     const Index k = fbc_of_point[q];
     if (k < 0) return otherwise;
     const auto& c = fracture_bc[k];
     return (*c.value)(time, c.x, c.y, c.z);
+  }
+
+  /// The implicit fracture predictor at trial displacement x (scene key
+  /// physics.fracture_predictor): each fracture point of the step's set solves its local
+  /// water balance of the step at the trial aperture a_f(x) (FractureFlow::
+  /// undrained_fracture; a fracture-pressure condition fixes p~_f instead) — the fracture
+  /// analogue of the bulk's undrained predictor (69)-(73), with leak-off implicit. Fills
+  /// pf_tilde, fsp and the slope fdq (zero where the aperture sits on its floor).
+  /// begin_flow_step() set fbalance and fagrad.
+  void undrained_fracture_load(std::span<const double> x_trial) {
+    const Index nf = static_cast<Index>(fbalance.size());
+    if (nf == 0) return;
+    const auto& fp = ff->fracture_points();
+    ff->aperture(x_trial, af_trial);
+    for (Index f = 0; f < nf; ++f) {
+      const double raw = af_trial[f];
+      const double a = ff->flow_aperture(raw);
+      const double* fixed = std::isnan(fpf_fixed[f]) ? nullptr : &fpf_fixed[f];
+      const auto r = ff->undrained_fracture(f, fbalance[f], a, pf_tilde[f], fixed);
+      pf_tilde[f] = r.pressure;
+      fsp[fp[f]] = r.load;
+      fdq[fp[f]] = a > raw ? 0.0 : r.d_load_d_aperture;  // on the floor: no slope
+    }
   }
 
   /// The fracture water load of the mechanical stage from p~_f (current fracture set).
@@ -771,12 +836,34 @@ struct Simulation::Impl {
       const auto& fp = ff->fracture_points();
       pf_tilde.resize(nf);
       for (Index f = 0; f < nf; ++f) {
-        const double pred = split == io::SplitScheme::undrained
+        const double pred = split == io::SplitScheme::undrained && !fracture_undrained
                                 ? physics::fracture_predictor(pf[f], pfdot[f], dt)
                                 : pf[f];
         pf_tilde[f] = fracture_value(fp[f], t1, pred);
       }
       set_fracture_load();
+      fracture_load_frozen = false;
+      if (fracture_undrained) {
+        // Each point's local water balance for the mechanical stage, and d a_f/d u of the
+        // step's bonds (FractureFlow's bond state is fixed until the flow stage).
+        fbalance.resize(nf);
+        fpf_fixed.assign(nf, std::numeric_limits<double>::quiet_NaN());
+        af_trial.resize(nf);
+        finflow.resize(nf);
+        ff->fracture_divergence(pf, finflow);  // along-crack flow at t_n (explicit)
+        fracture_sources(t1);
+        for (Index f = 0; f < nf; ++f) {
+          auto& b = fbalance[f];
+          b.mass_n = ff->fracture_mass_density(f, pf[f], af[f]);
+          b.dt = dt;
+          b.bulk_pressure = p[fp[f]];
+          // Outflow along the crack at t_n less the injection at t_n+1 [m^3/s].
+          b.inflow_n = finflow[f] - model.points.volume[fp[f]] * fsource[f];
+          if (fbc_of_point[fp[f]] >= 0) fpf_fixed[f] = pf_tilde[f];
+        }
+        ff->aperture_gradient(fagrad);
+        std::fill(fdq.begin(), fdq.end(), 0.0);
+      }
       fpoints_start = fp;
     }
   }
@@ -839,8 +926,11 @@ struct Simulation::Impl {
       ff->residual(*flow, fx, fs, fstep_of(), fx_r);
       std::copy_n(fx_r.begin(), n_points, flow_r.begin());
       const auto& cons = flow_system->constrained();
-      for (Index f = 0; f < nf; ++f)
+      for (Index f = 0; f < nf; ++f) {
         if (cons[n_points + f]) supplied_fracture += rho_w * fx_r[n_points + f];
+        supplied_fracture +=
+            dt * rho_w * model.points.volume[ff->fracture_points()[f]] * fsource[f];
+      }
       m1_fracture = ff->fracture_water_mass(pf_new);
       fracture_mass_new = m1_fracture;
     } else {
@@ -891,6 +981,7 @@ struct Simulation::Impl {
     ff->aperture(x, af_raw);
     for (Index f = 0; f < nf; ++f) af_new[f] = ff->flow_aperture(af_raw[f]);
     ff->set_aperture(af_new);
+    fracture_sources(t1);
     flow_system->set_fracture_step(fstep_of());
     auto& cons = flow_system->constrained_mut();
     cons.assign(n + nf, 0);
@@ -917,6 +1008,7 @@ struct Simulation::Impl {
     f.pressure_n = pf_n_step;
     f.aperture_n = af_n_step;
     f.created = fcreated;
+    f.source = fsource;
     return f;
   }
 
@@ -1071,6 +1163,9 @@ struct Simulation::Impl {
     if (fluid) {
       // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
       water_fn(x);  // Delta eps_v and p~ at the converged displacement
+      // The fracture set and bonds may grow below: later residuals (reactions) keep the
+      // fracture load of the converged mechanical stage.
+      fracture_load_frozen = true;
       if (new_total > 0) {
         flow->update_bonds(broken);
         // New fracture points get unknowns; flow_stage starts them at p_f = p_w,n.
@@ -1229,7 +1324,7 @@ struct Simulation::Impl {
   }
 
   /// Trapezoidal bond energy (design §6.2) from the start-of-step state to the trial
-  /// solution x; marks bonds that reach w_cr (tensile rule: total pair force with a
+  /// solution x; marks bonds that reach w_cr (tensile rule: effective pair force with a
   /// positive component along Y). Returns the number of newly broken pairs. Bonds
   /// broken here stay broken (irreversible); w_trial holds the energies.
   Index break_bonds() {

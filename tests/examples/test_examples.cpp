@@ -63,14 +63,14 @@ void check_smoke(const std::string& example, const std::string& golden_name) {
   }
 }
 
-// Example 1 runs without fracture flow: with it, the pre-crack's fracture pressure and
-// aperture oscillate with growing amplitude and thousands of bonds break at t = 500 s
-// (examples/README.md).
+// Example 1 with fracture flow (the implicit fracture predictor; with the paper's explicit
+// one the pre-crack's fracture pressure and aperture oscillated and thousands of bonds
+// broke at t = 500 s, issue 4): the same crack as without fracture flow.
 TEST(ExampleSmoke, ModeI) {
   check_smoke("01-mode-i", "01-mode-i");
 }
 
-// Example 2 likewise (with fracture flow 1,936 bonds break at once at t = 6 s).
+// Example 2 likewise (with the explicit predictor 1,936 bonds broke at once at t = 6 s).
 TEST(ExampleSmoke, ModeII) {
   check_smoke("02-mode-ii", "02-mode-ii");
 }

@@ -1,5 +1,7 @@
-# The cracking plate made saturated (coupled flow-deformation): refused by the distributed
-# path with exit 2 naming physics.fluid.
+# The cracking plate made saturated (coupled flow-deformation, the default undrained split:
+# paper Algorithm 1), drained at top and bottom, the pre-crack reaching x = 14.5 mm so the
+# crack grows across the partition cut at x = 15 mm when run on 2 ranks. ppm-solve serially
+# and under mpirun -np 2 must write the same results (run_ppm_solve.cmake).
 ppm: 1
 dimension: 2
 geometry:
@@ -7,7 +9,7 @@ geometry:
   spacing: 0.001
   horizon_ratio: 3
   cracks:
-    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}
+    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}
   sets:
     bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}
     top: {box: {min: [-1, 0.02899], max: [2, 2]}}
@@ -18,12 +20,12 @@ materials:
     shear_modulus: 0.6e9
     solid_density: 2000
     porosity: 0.3
-    fluid: {permeability: 1.0e-15}
+    fluid: {permeability: 1.0e-14}
     fracture: {energy_release_rate: 2.0}
 physics: {fluid: saturated}
 boundary_conditions:
-  - {set: bottom, displacement: {x: 0, y: 0}}
-  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}}
-time: {end: 12, step: 1}
-solver: {newton: {rtol: 1.0e-12, max_iterations: 30}}
-output: {every: 3, fields: [displacement, velocity, damage, dissipated_energy, broken], checkpoint_minutes: 0}
+  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
+  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}
+time: {end: 6, step: 1}
+solver: {newton: {rtol: 1.0e-11, max_iterations: 30}}
+output: {every: 2, fields: [displacement, pressure, damage, dissipated_energy, broken], checkpoint_minutes: 0}

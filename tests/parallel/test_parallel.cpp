@@ -14,9 +14,11 @@
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <utility>
 
 #include "core/error.hpp"
 #include "io/results_file.hpp"
+#include "parallel/distributed.hpp"
 #include "parallel/environment.hpp"
 #include "parallel/parallel_simulation.hpp"
 #include "parallel/partition.hpp"
@@ -237,6 +239,168 @@ TEST(Parallel, CrackAcrossThePartitionBoundaryMatchesSerial) {
   }
 }
 
+TEST(Parallel, KrylovPreconditionersCarryTheCrackingPlate) {
+  // CG on the cracking plate (solver.linear: cg): GAMG with its default Chebyshev
+  // smoother failed at step 12 (DIVERGED_INDEFINITE_PC, the nearly split plate's tangent
+  // is nearly singular); BoomerAMG (auto, when PETSc has hypre) and GAMG with the SOR
+  // smoother (gamg) carry all 12 steps to the direct solver's crack (measured with 2
+  // ranks: 247 CG iterations in 12 steps with BoomerAMG, 542 with GAMG + SOR).
+  const auto reference = io::parse_scene_text(crack_scene(), "crack.yaml");
+  const auto model = simulation::build_model(reference);
+  simulation::Simulation serial(reference, model);
+  for (int k = 0; k < 12; ++k) {
+    std::string why;
+    ASSERT_TRUE(serial.advance(1.0, &why)) << why;
+  }
+  // One preconditioner per run, to keep the test short: gamg on 1 rank, auto on 2.
+  const std::vector<std::string> pcs = {size() > 1 && hypre_available() ? "auto" : "gamg"};
+  for (const auto& pc : pcs) {
+    SCOPED_TRACE(pc);
+    std::string text = crack_scene();
+    text.replace(text.find("solver: {"), 9, "solver: {linear: cg, preconditioner: " + pc + ", ");
+    const auto scene = io::parse_scene_text(text, "crack_cg.yaml");
+    ParallelSimulation par(scene, model);
+    int krylov = 0;
+    for (int k = 0; k < 12; ++k) {
+      std::string why;
+      ASSERT_TRUE(par.advance(1.0, &why)) << "step " << k + 1 << ": " << why;
+      krylov += par.last_step().linear_iterations;
+    }
+    EXPECT_EQ(par.broken_bond_count(), serial.broken_bond_count());
+    const auto b = par.broken();
+    const auto bs = serial.broken();
+    EXPECT_TRUE(std::equal(b.begin(), b.end(), bs.begin(), bs.end())) << "same broken-bond set";
+    EXPECT_LT(measured("cg+" + pc + " vs direct: displacement",
+                       rel_diff(serial.displacement(), par.displacement())),
+              1e-8);
+    EXPECT_GT(krylov, 12);
+    if (rank() == 0)
+      std::cout << "  cg+" << pc << ": " << krylov << " Krylov iterations in 12 steps\n";
+  }
+}
+
+/// Broken bonds (not pre-cut) whose ends lie in different parts / both in part 1 (of 2).
+std::pair<Index, Index> crack_spread(const io::Model& model, std::span<const std::uint8_t> broken) {
+  const auto part = partition_rcb(model.points, 2);
+  const auto& fam = model.family;
+  Index crossing = 0, beyond = 0;
+  for (Index i = 0; i < model.points.size(); ++i)
+    for (Index q = fam.begin(i); q < fam.end(i); ++q) {
+      if (!broken[q] || fam.precut[q]) continue;
+      const Index j = fam.neighbors[q];
+      crossing += part.owner[i] != part.owner[j];
+      beyond += part.owner[i] == 1 && part.owner[j] == 1;
+    }
+  return {crossing / 2, beyond / 2};
+}
+
+/// Serial and distributed runs of a coupled scene side by side, step by step: the same
+/// Newton iteration counts (both stages) and broken-bond counts at every step.
+void run_both(simulation::Simulation& serial, ParallelSimulation& par, int steps, double dt) {
+  for (int k = 0; k < steps; ++k) {
+    std::string why_s, why_p;
+    ASSERT_TRUE(serial.advance(dt, &why_s)) << why_s;
+    ASSERT_TRUE(par.advance(dt, &why_p)) << why_p;
+    const auto &a = serial.last_step(), &b = par.last_step();
+    ASSERT_EQ(b.newton_iterations, a.newton_iterations) << "step " << k + 1;
+    ASSERT_EQ(b.newton_iterations_flow, a.newton_iterations_flow) << "step " << k + 1;
+    ASSERT_EQ(par.broken_bond_count(), serial.broken_bond_count()) << "step " << k + 1;
+  }
+}
+
+TEST(Parallel, SaturatedCoupledCrackAcrossThePartitionMatchesSerial) {
+  // Undrained split (Algorithm 1): the cracking plate made saturated, drained at top and
+  // bottom, the pre-crack reaching x = 13 mm so the crack grows across the cut at 15 mm.
+  std::string material = test::elastic_material();
+  material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.3");
+  material += "    fluid: {permeability: 1.0e-14}\n    fracture: {energy_release_rate: 2.0}\n";
+  const auto scene = io::parse_scene_text(
+      test::plate_scene(
+          0.03, 0.03, 0.001,
+          "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}\n", material,
+          "physics: {fluid: saturated}\nboundary_conditions:\n"
+          "  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}\n"
+          "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}, pressure: 0}\n"
+          "time: {end: 6, step: 1}\n"
+          "solver: {newton: {rtol: 1.0e-11, max_iterations: 30}}\n"),
+      "saturated.yaml");
+  const auto model = simulation::build_model(scene);
+  simulation::Simulation serial(scene, model);
+  ParallelSimulation par(scene, model);
+  run_both(serial, par, 6, 1.0);
+  ASSERT_GT(serial.broken_bond_count(), 5) << "the crack must grow";
+  const auto b = par.broken();
+  const auto bs = serial.broken();
+  EXPECT_TRUE(std::equal(b.begin(), b.end(), bs.begin(), bs.end())) << "same broken-bond set";
+  const auto [crossing, beyond] = crack_spread(model, bs);
+  EXPECT_GT(crossing, 0) << "broken bonds across the partition boundary";
+  EXPECT_LT(measured("saturated coupled: displacement",
+                     rel_diff(serial.displacement(), par.displacement())),
+            kTol);
+  EXPECT_LT(measured("saturated coupled: pressure", rel_diff(serial.pressure(), par.pressure())),
+            kTol);
+  EXPECT_LT(measured("saturated coupled: damage", rel_diff(serial.damage(), par.damage())), kTol);
+  EXPECT_LT(measured("saturated coupled: reaction(top)",
+                     rel_diff(serial.reaction("top"), par.reaction("top"))),
+            kTol);
+  EXPECT_NEAR(par.dissipated_energy_total() / serial.dissipated_energy_total(), 1.0, kTol);
+  EXPECT_NEAR(par.water_balance_error(), serial.water_balance_error(), 1e-10);
+  double pmax = 0.0;
+  for (double v : serial.pressure()) pmax = std::max(pmax, std::abs(v));
+  EXPECT_GT(pmax, 300.0) << "the load must move the pore pressure (Pa)";
+  if (rank() == 0)
+    std::cout << "saturated coupled crack: " << serial.broken_bond_count() << " broken pairs, "
+              << crossing << " across the partition, " << beyond << " inside part 1\n";
+}
+
+std::string unsaturated_scene(const std::string& split) {
+  std::string material = test::elastic_material();
+  material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.35");
+  material.replace(material.find("1.0e9"), 5, "1.0e7");
+  material.replace(material.find("0.6e9"), 5, "0.6e7");
+  material +=
+      "    fluid: {permeability: 1.0e-12, retention: {model: van_genuchten, n: 1.8, "
+      "air_entry: 5.0e3}}\n";
+  return test::plate_scene(0.024, 0.014, 0.001, "", material,
+                           "physics: {fluid: unsaturated, split: " + split +
+                               ", gravity: [0, -9.81]}\n"
+                               "initial: {suction: 8.0e3}\nboundary_conditions:\n"
+                               "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                               "  - {set: top, displacement: {y: \"-2.0e-5*t\"}, water_flux: "
+                               "2.0}\n"
+                               "time: {end: 4, step: 1}\n"
+                               "solver: {newton: {rtol: 1.0e-12, max_iterations: 30}}\n");
+}
+
+TEST(Parallel, UnsaturatedCoupledMatchesSerial) {
+  // Van Genuchten soil under suction, compressed and wetted from the top: S(p~) p~ makes
+  // the mechanical stage nonlinear (the undrained slope's tangent term through
+  // WaterLoad::d_saturation_pressure_d_volumetric_strain); then the drained split.
+  for (const std::string split : {"undrained", "drained"}) {
+    SCOPED_TRACE(split);
+    const auto scene = io::parse_scene_text(unsaturated_scene(split), "unsaturated.yaml");
+    const auto model = simulation::build_model(scene);
+    simulation::Simulation serial(scene, model);
+    ParallelSimulation par(scene, model);
+    run_both(serial, par, 4, 1.0);
+    if (split == "undrained")
+      EXPECT_GT(serial.last_step().newton_iterations, 1) << "S(p~) p~ is nonlinear in u";
+    EXPECT_LT(measured("unsaturated " + split + ": displacement",
+                       rel_diff(serial.displacement(), par.displacement())),
+              kTol);
+    EXPECT_LT(measured("unsaturated " + split + ": pressure",
+                       rel_diff(serial.pressure(), par.pressure())),
+              kTol);
+    EXPECT_LT(measured("unsaturated " + split + ": saturation",
+                       rel_diff(serial.saturation(), par.saturation())),
+              kTol);
+    EXPECT_NEAR(par.water_balance_error(), serial.water_balance_error(), 1e-10);
+    double change = 0.0;
+    for (double v : serial.pressure()) change = std::max(change, std::abs(v + 8.0e3));
+    EXPECT_GT(change, 50.0) << "the suction must change (Pa)";
+  }
+}
+
 }  // namespace
 
 /// Compares two results files (schema and values); returns the problems found.
@@ -310,16 +474,17 @@ TEST(Parallel, UnsupportedFeaturesAreRefusedNamingTheKey) {
   material += "    fluid: {permeability: 1.0e-15}\n";
   const auto coupled = io::parse_scene_text(
       test::plate_scene(0.01, 0.01, 0.001, "", material,
-                        "physics: {fluid: saturated}\nboundary_conditions:\n"
+                        "physics: {fluid: saturated, split: fixed_stress}\n"
+                        "boundary_conditions:\n"
                         "  - {set: bottom, displacement: {x: 0, y: 0}}\ntime: {end: 1, step: 1}\n"),
       "coupled.yaml");
   const auto model = simulation::build_model(coupled);
   try {
     ParallelSimulation par(coupled, model);
-    ADD_FAILURE() << "a coupled scene must be refused";
+    ADD_FAILURE() << "the fixed-stress split must be refused";
   } catch (const InputError& e) {
     ASSERT_EQ(e.diagnostics().size(), 1u);
-    EXPECT_EQ(e.diagnostics()[0].key, "physics.fluid");
+    EXPECT_EQ(e.diagnostics()[0].key, "physics.split");
     EXPECT_EQ(e.exit_code(), ExitCode::bad_input);
   }
   const auto dry = io::parse_scene_text(elastic_scene(), "elastic.yaml");
@@ -330,6 +495,17 @@ TEST(Parallel, UnsupportedFeaturesAreRefusedNamingTheKey) {
     EXPECT_EQ(e.diagnostics()[0].key, "--restart");
   }
   EXPECT_NO_THROW(check_supported(dry, false));
+  // solver.preconditioner needs a Krylov solver (scene validation, exit 2).
+  std::string direct = elastic_scene();
+  direct.replace(direct.find("solver: {"), 9, "solver: {preconditioner: gamg, ");
+  try {
+    io::parse_scene_text(direct, "direct.yaml");
+    ADD_FAILURE() << "a preconditioner with a direct solver must be refused";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.diagnostics()[0].key, "solver.preconditioner");
+  }
+  direct.replace(direct.find("solver: {"), 9, "solver: {linear: gmres, ");
+  EXPECT_NO_THROW(io::parse_scene_text(direct, "gmres.yaml"));
 }
 
 }  // namespace

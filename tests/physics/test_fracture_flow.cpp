@@ -646,4 +646,220 @@ TEST(FractureWaterForce, MechanicsKernel) {
   RecordProperty("coupling_tangent_error", sci(err / kmax));
 }
 
+// ---------------------------------------------------------------------------------------
+// (8) Implicit fracture predictor (physics.fracture_predictor: implicit; issue 4): the
+// local water balance of a step holds at the trial aperture (fixed water: saturated closed
+// form, capillary van Genuchten; with leak-off: the flow stage's own leak-off), the load
+// slope along a matches central differences with the balance held, the
+// aperture gradient reproduces aperture(u) exactly (both rules), and the mechanics tangent
+// with the fracture-load slope matches central differences of the force with q(a(u)).
+
+TEST(UndrainedFracture, KeepsFractureWaterAndSlopeMatchesDifferences) {
+  const double d = 0.01;
+  Scene s = make_scene(2, {12, 10, 1}, d, 3.0);
+  cut_line(s, {5.5 * d, 4.5 * d}, 0.0, 30.0 * d);
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  for (const bool saturated : {true, false}) {
+    const FlowMaterial fm = saturated ? material(SaturatedRetention{}, 1e-14) : material(vg, 1e-14);
+    const FractureFlow ff = make_fracture(s, fm);
+    ASSERT_GT(ff.num_fracture_points(), 3);
+    const Index f = 2;
+    const double kw = fm.bulk_modulus;
+    // Water of a fracture at a_n = 1e-4 d and p_n = -20 kPa (saturated: +5 kPa).
+    const double an = 1e-4 * d, pn = saturated ? 5e3 : -2e4;
+    const double mass = ff.fracture_mass_density(f, pn, an);
+    const FractureFlow::FractureBalance fixed_water{mass};
+    double worst_mass = 0.0, worst_slope = 0.0;
+    for (const double ratio : {0.6, 0.97, 1.0, 1.03, 2.0, 10.0}) {
+      const double a = ratio * an;
+      const auto r = ff.undrained_fracture(f, fixed_water, a, pn);
+      EXPECT_FALSE(r.bounded);
+      worst_mass =
+          std::max(worst_mass, std::abs(ff.fracture_mass_density(f, r.pressure, a) - mass) / mass);
+      if (saturated) {
+        // m_f = (a/h_b)(1 + p/K_w): p~ = K_w (mass h_b / a - 1).
+        const double exact = kw * (mass * ff.band_thickness() / a - 1.0);
+        EXPECT_NEAR(r.pressure, exact, 1e-9 * std::abs(exact) + 1e-6);
+        EXPECT_EQ(r.load, r.pressure);
+      }
+      if (ratio == 1.0) EXPECT_NEAR(r.pressure, pn, 1e-9 * std::abs(pn));
+      // Opening at fixed water lowers the pressure.
+      if (ratio > 1.0) EXPECT_LT(r.pressure, pn);
+      const double h = 1e-6 * a;
+      const double qp = ff.undrained_fracture(f, fixed_water, a + h, r.pressure).load;
+      const double qm = ff.undrained_fracture(f, fixed_water, a - h, r.pressure).load;
+      const double fd = (qp - qm) / (2.0 * h);
+      worst_slope = std::max(worst_slope,
+                             std::abs(fd - r.d_load_d_aperture) / std::max(std::abs(fd), 1e-300));
+    }
+    EXPECT_LT(worst_mass, 1e-12) << (saturated ? "saturated" : "capillary");
+    EXPECT_LT(worst_slope, 1e-5) << (saturated ? "saturated" : "capillary");
+    // A fixed pressure (fracture-pressure condition): only S_f moves with a.
+    const double pfix = -1e4;
+    const auto r = ff.undrained_fracture(f, fixed_water, an, pn, &pfix);
+    EXPECT_EQ(r.pressure, pfix);
+    if (saturated) EXPECT_EQ(r.d_load_d_aperture, 0.0);
+    RecordProperty(saturated ? "saturated_slope_error" : "capillary_slope_error", sci(worst_slope));
+  }
+  // The capillary fracture of an unsaturated soil desaturates instead of cavitating: a
+  // tenfold opening at fixed water costs a suction of the order of the entry suction
+  // 2 gamma / a_f (here 146 kPa at a = 1e-3 d), not the K_w-scale of the saturated case.
+  const FractureFlow ff = make_fracture(s, material(vg, 1e-14));
+  const double an = 1e-4 * d;
+  const double mass = ff.fracture_mass_density(2, -2e4, an);
+  const auto r = ff.undrained_fracture(2, {mass}, 10.0 * an, -2e4);
+  EXPECT_LT(r.pressure, -2e4);
+  EXPECT_GT(r.pressure, -2e6);
+  // With leak-off from a bulk at -10 kPa over dt = 50 s and an explicit inflow: the
+  // balance V (m_f - m_n) + dt (inflow - L) = 0 holds with the flow stage's leak-off, the
+  // pressure lies between the fixed-water value and the bulk's, and the slope matches
+  // central differences.
+  const Index f = 2, i = ff.fracture_points()[f];
+  const double vol = s.points.volume[i], pw = -1e4;
+  for (const double inflow : {0.0, -2e-12}) {
+    const FractureFlow::FractureBalance leaky{mass, 50.0, pw, inflow};
+    const double a = 3.0 * an;
+    const auto q = ff.undrained_fracture(f, leaky, a, -2e4);
+    const auto q0 = ff.undrained_fracture(f, {mass}, a, -2e4);
+    EXPECT_GT(q.pressure, q0.pressure);
+    EXPECT_LT(q.pressure, pw);
+    std::vector<double> x(s.points.size() + ff.num_fracture_points(), 0.0),
+        leak(ff.num_fracture_points());
+    x[i] = pw;
+    x[s.points.size() + f] = q.pressure;
+    ff.leak_off(x, leak);
+    const double balance =
+        vol * (ff.fracture_mass_density(f, q.pressure, a) - mass) + 50.0 * (inflow - leak[f]);
+    EXPECT_LT(std::abs(balance), 1e-12 * vol * mass) << "inflow " << inflow;
+    const double h = 1e-6 * a;
+    const double fd = (ff.undrained_fracture(f, leaky, a + h, q.pressure).load -
+                       ff.undrained_fracture(f, leaky, a - h, q.pressure).load) /
+                      (2.0 * h);
+    EXPECT_NEAR(q.d_load_d_aperture, fd, 1e-5 * std::abs(fd)) << "inflow " << inflow;
+  }
+}
+
+TEST(UndrainedFracture, ApertureGradientIsExact) {
+  const double d = 0.01;
+  for (const int dim : {2, 3}) {
+    Scene s = dim == 2 ? make_scene(2, {12, 10, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+    if (dim == 2) {
+      cut_line(s, {5.5 * d, 4.5 * d}, 0.3, 30.0 * d);
+    } else {
+      cut_plane(s, 2.5 * d, 1.0);
+    }
+    for (const auto rule :
+         {ppm::physics::ApertureRule::normal_opening, ppm::physics::ApertureRule::paper}) {
+      FractureFlowOptions o;
+      o.aperture_rule = rule;
+      const FractureFlow ff = make_fracture(s, material(SaturatedRetention{}, 1e-14), {}, o);
+      const Index np = s.points.size(), pf = ff.num_fracture_points();
+      ASSERT_GT(pf, 3);
+      std::vector<double> grad(s.family.num_bonds() * dim);
+      ff.aperture_gradient(grad);
+      const auto u = random_vector(np * dim, -1e-4 * d, 1e-4 * d, 51);
+      std::vector<double> raw(pf), raw0(pf);
+      ff.aperture(u, raw);
+      ff.aperture(std::vector<double>(np * dim, 0.0), raw0);
+      double worst = 0.0, scale = 0.0;
+      for (Index f = 0; f < pf; ++f) {
+        const Index i = ff.fracture_points()[f];
+        double lin = raw0[f];
+        for (Index b = s.family.begin(i); b < s.family.end(i); ++b) {
+          const Index j = s.family.neighbors[b];
+          for (int a = 0; a < dim; ++a)
+            lin += grad[b * dim + a] * (u[j * dim + a] - u[i * dim + a]);
+        }
+        worst = std::max(worst, std::abs(lin - raw[f]));
+        scale = std::max(scale, std::abs(raw[f]));
+      }
+      EXPECT_GT(scale, 0.0);
+      EXPECT_LT(worst, 1e-10 * scale) << "dim " << dim;
+    }
+  }
+}
+
+void check_fracture_load_tangent(int dim) {
+  const double d = 0.01;
+  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+  if (dim == 2) {
+    cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
+  } else {
+    cut_plane(s, 2.5 * d, 1.0);
+  }
+  const Index np = s.points.size(), nd = np * dim;
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  const FractureFlow ff = make_fracture(s, material(vg, 1e-14));
+  const Index pf = ff.num_fracture_points();
+  ASSERT_GT(pf, 3);
+  ppm::material::CorrespondenceElastic ce;
+  ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+  ppm::physics::MechanicsOptions mo;
+  mo.horizon = s.delta;
+  mo.family = s.family_options;
+  ppm::physics::Mechanics mech(s.points, s.family, {{ce, {}}}, std::vector<std::int32_t>(np, 0),
+                               mo);
+  // An open crack (a = 1e-3 d) with a random perturbation; the water of an opening of
+  // 0.8 a at -20 kPa is kept, so the trial pressures are suctions that move with u.
+  std::vector<double> u = opening(s, {4.5 * d, 3.5 * d, 2.5 * d},
+                                  {0.0, dim == 2 ? 1.0 : 0.0, dim == 3 ? 1.0 : 0.0}, 1e-3 * d);
+  const auto du = random_vector(nd, -5e-5 * d, 5e-5 * d, 61);
+  for (Index c = 0; c < nd; ++c) u[c] += du[c];
+  std::vector<double> mass(pf), raw(pf);
+  for (Index f = 0; f < pf; ++f) mass[f] = ff.fracture_mass_density(f, -2e4, 0.8e-3 * d);
+  std::vector<double> grad(s.family.num_bonds() * dim), q(np, 0.0), dq(np, 0.0);
+  ff.aperture_gradient(grad);
+  const auto sp = random_vector(np, -3e4, -1e4, 67);
+  auto load_at = [&](const std::vector<double>& uu) {
+    ff.aperture(uu, raw);
+    for (Index f = 0; f < pf; ++f) {
+      const double a = ff.flow_aperture(raw[f]);
+      const auto r = ff.undrained_fracture(f, {mass[f], 20.0, -1e4, 0.0}, a, -2e4);
+      q[ff.fracture_points()[f]] = r.load;
+      dq[ff.fracture_points()[f]] = a > raw[f] ? 0.0 : r.d_load_d_aperture;
+    }
+  };
+  load_at(u);
+  Index sloped = 0;
+  for (const double v : dq) sloped += v != 0.0;
+  EXPECT_GT(sloped, 3);
+  CsrMatrix k = mech.tangent_pattern();
+  ppm::physics::WaterLoad w{sp, {}, ff.gamma_force(), q};
+  w.d_fracture_saturation_pressure_d_aperture = dq;
+  w.fracture_aperture_gradient = grad;
+  mech.tangent(u, w, k);
+  const auto kd = dense(k);
+  double err = 0.0, kmax = 0.0, kf = 0.0;
+  for (const double v : kd) kmax = std::max(kmax, std::abs(v));
+  // Without the slope the tangent misses the fracture-load term by this much.
+  CsrMatrix k0 = mech.tangent_pattern();
+  mech.tangent(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, k0);
+  for (Index p = 0; p < k.nnz(); ++p) kf = std::max(kf, std::abs(k.val[p] - k0.val[p]));
+  EXPECT_GT(kf, 1e-6 * kmax);
+  const double h = 1e-7 * d;
+  std::vector<double> fp(nd), fmn(nd), uu = u;
+  for (Index c = 0; c < nd; ++c) {
+    const double v = uu[c];
+    uu[c] = v + h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, fp);
+    uu[c] = v - h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, fmn);
+    uu[c] = v;
+    for (Index r = 0; r < nd; ++r)
+      err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
+  }
+  EXPECT_LT(err / kmax, 1e-6);
+  EXPECT_LT(err, 1e-3 * kf);  // the fracture-load term itself is matched, not only K
+  ::testing::Test::RecordProperty("fracture_load_tangent_error", sci(err / kmax));
+}
+
+TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences2D) {
+  check_fracture_load_tangent(2);
+}
+TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
+  check_fracture_load_tangent(3);
+}
+
 }  // namespace

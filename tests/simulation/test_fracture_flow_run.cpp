@@ -260,11 +260,97 @@ TEST(FractureFlowRun, RestartWithFracturePointsIsBitwise) {
   EXPECT_TRUE(bitwise_equal(ha.scalars.at("stored_energy"), hb.scalars.at("stored_energy")));
 }
 
+/// Fluid-driven fracture (issue 4, item 4): water injected into the fracture points of an
+/// edge pre-crack in a plate held at top and bottom (`rate` kg/(m^3 s) per point volume).
+struct InjectionRun {
+  int completed = 0;
+  double worst_balance = 0.0;
+  double pf_mean = 0.0, a_mean = 0.0;  ///< over the injected fracture points, last step
+  Index broken = 0, precut = 0;
+};
+
+InjectionRun run_injection(double rate) {
+  std::string text =
+      test::plate_scene(0.03, 0.03, 0.001,
+                        "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.012, 0.015]]}\n",
+                        porous_material(5.0),
+                        "physics: {fluid: unsaturated, fracture_flow: true}\n"
+                        "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+                        "boundary_conditions:\n"
+                        "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                        "  - {set: top, displacement: {x: 0, y: 0}}\n"
+                        "  - {set: crack, fracture_injection: " +
+                            std::to_string(rate) +
+                            "}\n"
+                            "time: {end: 8, step: 1}\nsolver: {newton: {rtol: 1.0e-9}}\n"
+                            "output: {fields: [pressure, fracture_pressure, aperture]}\n");
+  const std::string key = "  sets:\n";
+  text.insert(text.find(key) + key.size(),
+              "    crack: {box: {min: [-1, 0.0135], max: [0.0125, 0.0165]}}\n");
+  // A tight rock (k = 1e-18 m^2): the injected water stays in the crack long enough to
+  // pressurize it.
+  const std::string k14 = "permeability: 1.0e-14";
+  text.replace(text.find(k14), k14.size(), "permeability: 1.0e-18");
+  const auto scene = io::parse_scene_text(text, "inject.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  InjectionRun r;
+  r.precut = sim.broken_bond_count();
+  for (int k = 1; k <= 8; ++k) {
+    std::string why;
+    if (!sim.advance(1.0, &why)) {
+      std::cout << "step " << k << " failed: " << why << "\n";
+      break;
+    }
+    r.completed = k;
+    r.worst_balance = std::max(r.worst_balance, std::abs(sim.water_balance_error()));
+  }
+  const auto pf = sim.fracture_pressure();
+  const auto af = sim.aperture();
+  const auto& set = model.sets.at("crack");
+  Index count = 0;
+  for (Index q : set) {
+    if (std::isnan(pf[q])) continue;
+    r.pf_mean += pf[q];
+    r.a_mean += af[q];
+    ++count;
+  }
+  if (count > 0) {
+    r.pf_mean /= static_cast<double>(count);
+    r.a_mean /= static_cast<double>(count);
+  }
+  r.broken = sim.broken_bond_count();
+  std::cout << "injection " << rate << " kg/(m^3 s): steps " << r.completed << ", mean p_f "
+            << r.pf_mean << " Pa, mean aperture " << r.a_mean << " m, broken " << r.broken
+            << " (pre-cut " << r.precut << "), worst water balance " << r.worst_balance << "\n";
+  return r;
+}
+
+TEST(FractureFlowRun, InjectionIntoAPreCutCrackOpensItAndBalancesTheWater) {
+  const InjectionRun none = run_injection(0.0);
+  const InjectionRun low = run_injection(0.5);
+  const InjectionRun high = run_injection(1.5);
+  for (const InjectionRun* r : {&none, &low, &high}) {
+    ASSERT_EQ(r->completed, 8);
+    // The injected water is in the balance (bulk + fracture mass change = sources).
+    EXPECT_LT(r->worst_balance, 1e-9);
+  }
+  // Without injection the held crack keeps the initial suction and stays closed.
+  EXPECT_NEAR(none.pf_mean, -2.0e4, 2.0e3);
+  // Injection raises the fracture pressure and opens the crack, more for a larger rate.
+  EXPECT_GT(low.pf_mean, none.pf_mean + 1.0e3);
+  EXPECT_GT(high.pf_mean, low.pf_mean);
+  EXPECT_GT(low.a_mean, 10.0 * none.a_mean);
+  EXPECT_GT(high.a_mean, 2.0 * low.a_mean);
+}
+
 /// Example 1's soil (issue 4): K = 13.46 GPa, mu_s = 10.95 GPa, G_c = 95 J/m^2,
 /// k = 6e-21 m^2, van Genuchten n = 1.7844, s_a = 18.6 MPa, initially saturated at p = 0.
 /// A 0.1 x 0.1 m plate (d = 5 mm, 441 points) with a 30 mm edge notch at mid-height, the
-/// top pulled at 1e-7 m/s, dt = 100 s. `retention`: physics.fracture_retention.
-std::string mode_i_scene(const std::string& retention, bool fracture_flow, int steps) {
+/// top pulled at 1e-7 m/s, dt = 100 s. `retention`: physics.fracture_retention;
+/// `predictor`: physics.fracture_predictor.
+std::string mode_i_scene(const std::string& retention, bool fracture_flow, int steps,
+                         const std::string& predictor) {
   const std::string soil =
       "    model: correspondence_elastic\n    bulk_modulus: 13.46e9\n    shear_modulus: 10.95e9\n"
       "    solid_density: 2000\n    porosity: 0.25\n"
@@ -276,6 +362,7 @@ std::string mode_i_scene(const std::string& retention, bool fracture_flow, int s
       soil,
       "physics: {fluid: unsaturated, fracture_flow: " +
           std::string(fracture_flow ? "true" : "false") + ", fracture_retention: " + retention +
+          ", fracture_predictor: " + predictor +
           "}\n"
           "initial: {effective_stress: 0, pore_pressure: 0}\n"
           "boundary_conditions:\n"
@@ -297,15 +384,20 @@ struct ModeIRun {
   std::vector<double> a_first;   ///< its aperture per step
 };
 
-ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps) {
-  const auto scene = io::parse_scene_text(mode_i_scene(retention, fracture_flow, steps), "m1.yaml");
+ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps,
+                    const std::string& predictor = "explicit") {
+  const auto scene =
+      io::parse_scene_text(mode_i_scene(retention, fracture_flow, steps, predictor), "m1.yaml");
   const auto model = build_model(scene);
   Simulation sim(scene, model);
   ModeIRun r;
   std::vector<double> opened(model.points.size(), 0.0);
   for (int k = 1; k <= steps; ++k) {
     std::string why;
-    if (!sim.advance(100.0, &why)) break;
+    if (!sim.advance(100.0, &why)) {
+      std::cout << "step " << k << " failed: " << why << "\n";
+      break;
+    }
     r.completed = k;
     r.worst_balance = std::max(r.worst_balance, std::abs(sim.water_balance_error()));
     r.worst_energy_excess =
@@ -331,22 +423,25 @@ ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps)
   return r;
 }
 
+void show(const char* name, const ModeIRun& r) {
+  std::cout << name << ": steps " << r.completed << ", p_f in [" << r.pf_min << ", " << r.pf_max
+            << "] Pa, closures " << r.closures << ", broken " << r.broken << ", max(U - W) "
+            << r.worst_energy_excess << " J/m, water balance " << r.worst_balance
+            << "\n   first fracture point p_f / a per step:";
+  for (std::size_t k = 0; k < r.pf_first.size(); ++k)
+    std::cout << " " << r.pf_first[k] << "/" << r.a_first[k];
+  std::cout << "\n";
+}
+
+// With the paper's explicit fracture predictor (72), (74): the paper's retention fails, the
+// capillary one is stable (session 3's fix, kept as the explicit rule's regression test).
 TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithCapillaryFractureRetention) {
   const int steps = 16;
   const ModeIRun paper = run_mode_i("paper", true, steps);
   const ModeIRun cap = run_mode_i("capillary", true, steps);
   const ModeIRun none = run_mode_i("capillary", false, steps);
-  auto show = [](const char* name, const ModeIRun& r) {
-    std::cout << name << ": steps " << r.completed << ", p_f in [" << r.pf_min << ", " << r.pf_max
-              << "] Pa, closures " << r.closures << ", broken " << r.broken << ", max(U - W) "
-              << r.worst_energy_excess << " J/m, water balance " << r.worst_balance
-              << "\n   first fracture point p_f / a per step:";
-    for (std::size_t k = 0; k < r.pf_first.size(); ++k)
-      std::cout << " " << r.pf_first[k] << "/" << r.a_first[k];
-    std::cout << "\n";
-  };
-  show("paper", paper);
-  show("capillary", cap);
+  show("explicit predictor, paper retention", paper);
+  show("explicit predictor, capillary retention", cap);
   show("no fracture flow", none);
   // The paper's retention (issue 4, reproduced): the opening notch sucks water from the
   // bulk through k = 6e-21 m^2 at ~ -3 MPa; the lagged fracture force S_f p_f closes the
@@ -377,6 +472,39 @@ TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithCapillaryFractureRetent
               0.25 * static_cast<double>(none.broken));
   for (std::size_t k = 1; k < cap.a_first.size(); ++k)
     EXPECT_GT(cap.a_first[k], 0.5 * cap.a_first[k - 1]) << "step " << k + 1;
+}
+
+// The implicit fracture predictor (default): the mechanical stage sees the fracture
+// pressure of the trial aperture from the local water balance (leak-off implicit), with
+// its tangent, so the loop
+// gain that made the explicit lag oscillate never appears: stable with either retention,
+// no closure, no energy out of nothing, the water balance closed.
+TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithTheImplicitFracturePredictor) {
+  const int steps = 16;
+  const ModeIRun paper = run_mode_i("paper", true, steps, "implicit");
+  const ModeIRun cap = run_mode_i("capillary", true, steps, "implicit");
+  const ModeIRun none = run_mode_i("capillary", false, steps, "implicit");
+  show("implicit predictor, paper retention", paper);
+  show("implicit predictor, capillary retention", cap);
+  show("no fracture flow", none);
+  for (const ModeIRun* r : {&paper, &cap}) {
+    EXPECT_EQ(r->completed, steps);
+    EXPECT_EQ(r->closures, 0);
+    EXPECT_LT(r->worst_energy_excess, 0.0) << "energy out of nothing";
+    // Bounded by the Newton tolerance times the step's |R0| (MPa fracture pressures under
+    // the paper's retention).
+    EXPECT_LT(r->worst_balance, r == &cap ? 1e-11 : 1e-9);
+    EXPECT_LT(r->pf_max, 0.0) << "no squeezed fracture water";
+    EXPECT_LE(r->broken, 2 * std::max<Index>(none.broken, 1));
+    for (std::size_t k = 1; k < r->a_first.size(); ++k)
+      EXPECT_GT(r->a_first[k], 0.5 * r->a_first[k - 1]) << "step " << k + 1;
+  }
+  EXPECT_GT(cap.pf_min, -1.5e6);
+  // Even with the paper's retention (S_f ~ 1: the fracture can take water only by
+  // leak-off) the suction stays bounded and grows smoothly as the notch opens.
+  EXPECT_GT(paper.pf_min, -1.0e7);
+  EXPECT_NEAR(static_cast<double>(cap.broken), static_cast<double>(none.broken),
+              0.25 * static_cast<double>(none.broken));
 }
 
 }  // namespace
