@@ -344,6 +344,66 @@ TEST(FractureFlowRun, InjectionIntoAPreCutCrackOpensItAndBalancesTheWater) {
   EXPECT_GT(high.a_mean, 2.0 * low.a_mean);
 }
 
+// A pressurized centre crack (Sneddon): a = 6 mm, 48 x 48 mm plate held at its edges,
+// d = 1 mm, m = 3, fracture pressure 100 kPa on the crack's points, a drained skeleton (a
+// very compressible, immobile pore water), no breakage. Sneddon's plane-strain opening is
+// w(x) = 4 p (1 - nu^2) / E sqrt(a^2 - x^2). KNOWN DEFECT (issue 4), asserted so that a
+// fix shows: with Gamma_force as design §6.2 defines it (both ends fracture points, the
+// bond broken) only the crossing bonds between the two first rows (vertical offset d)
+// carry the fracture pressure. At m = 3 they hold sum_{o_y = 1} o_y^2 / sum o_y^2 = 5/34 =
+// 0.147 of the traction a pressure exerts across a plane, and the opening is that fraction
+// of Sneddon's (measured 0.12-0.17 here, 0.17-0.20 at a = 10 d). Once fixed, assert
+// Sneddon within 15 % instead.
+TEST(FractureFlowRun, PressurizedCrackOpensOnlyByTheFirstRowTraction) {
+  const std::string text =
+      "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [0.048, 0.048]}}\n"
+      "  spacing: 0.001\n  horizon_ratio: 3\n"
+      "  cracks:\n    - {name: c, polyline: [[0.018, 0.024], [0.030, 0.024]]}\n"
+      "  sets:\n    crack: {box: {min: [0.017, 0.0215], max: [0.031, 0.0265]}}\n"
+      "    left: {box: {min: [-1, -1], max: [0.00101, 2]}}\n"
+      "    right: {box: {min: [0.04699, -1], max: [2, 2]}}\n"
+      "    bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}\n"
+      "    top: {box: {min: [-1, 0.04699], max: [2, 2]}}\n"
+      "materials:\n  rock:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e9\n"
+      "    shear_modulus: 0.6e9\n    solid_density: 2000\n    porosity: 0.25\n"
+      "    fracture: {energy_release_rate: 1.0e9}\n"
+      "    fluid: {density: 1000, viscosity: 1.0e-3, permeability: 1.0e-25, bulk_modulus: "
+      "1.0e3}\n"
+      "physics: {fluid: saturated, fracture_flow: true}\n"
+      "boundary_conditions:\n  - {set: crack, fracture_pressure: 1.0e5}\n"
+      "  - {set: left, displacement: {x: 0, y: 0}}\n"
+      "  - {set: right, displacement: {x: 0, y: 0}}\n"
+      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+      "  - {set: top, displacement: {x: 0, y: 0}}\n"
+      "time: {end: 1, step: 1}\n";
+  const auto scene = io::parse_scene_text(text, "sneddon.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  std::string why;
+  ASSERT_TRUE(sim.advance(1.0, &why)) << why;
+  const double e = 9.0 * 1.0e9 * 0.6e9 / (3.0 * 1.0e9 + 0.6e9);
+  const double nu = (3.0 * 1.0e9 - 2.0 * 0.6e9) / (2.0 * (3.0 * 1.0e9 + 0.6e9));
+  const double p = 1.0e5, a = 0.006;
+  const auto af = sim.aperture();
+  const auto pf = sim.fracture_pressure();
+  double lo = 1e300, hi = 0.0;
+  Index count = 0;
+  for (Index i : model.sets.at("crack")) {
+    if (std::isnan(pf[i])) continue;  // not a fracture point
+    const double x = model.points.coords(i)[0] - 0.024;
+    if (std::abs(x) > 0.5 * a) continue;  // the central half of the crack
+    const double sneddon = 4.0 * p * (1.0 - nu * nu) / e * std::sqrt(a * a - x * x);
+    lo = std::min(lo, af[i] / sneddon);
+    hi = std::max(hi, af[i] / sneddon);
+    ++count;
+  }
+  std::cout << "pressurized crack: aperture / Sneddon in [" << lo << ", " << hi << "] over "
+            << count << " fracture points of the central half\n";
+  ASSERT_GT(count, 8);
+  EXPECT_GT(lo, 0.10);
+  EXPECT_LT(hi, 0.22) << "fixed? then assert Sneddon within 15 % (see comment)";
+}
+
 /// Example 1's soil (issue 4): K = 13.46 GPa, mu_s = 10.95 GPa, G_c = 95 J/m^2,
 /// k = 6e-21 m^2, van Genuchten n = 1.7844, s_a = 18.6 MPa, initially saturated at p = 0.
 /// A 0.1 x 0.1 m plate (d = 5 mm, 441 points) with a 30 mm edge notch at mid-height, the
