@@ -450,6 +450,7 @@ struct ParallelSimulation::Impl {
     }
     if (fluid) setup_flow(threads, fo);
     if (!inertia && !rigid) freeze_isolated_points();
+    update_mass();
     evaluate_external(0.0, f_ext_n);
     if (!rigid) e_stored = stored_energy_of(u);
 
@@ -687,6 +688,28 @@ struct ParallelSimulation::Impl {
     supplied = sum_all(supplied);
     mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
     return true;
+  }
+
+  /// Mixture mass (2), (92) of the owned points from the state at t_n, as the serial
+  /// Simulation::update_mass (ghost rows keep the dry mass: only owned rows are used).
+  void update_mass() {
+    if (!fluid || rigid) return;
+    const Index nl = lm.points.size();
+    std::vector<double> sat(nl), phi(nl);
+    flow->saturation(p, sat);
+    flow->porosity(eps_v, phi);
+    bool changed = false;
+    for (Index i = 0; i < nl; ++i) {
+      if (!lm.owned[i]) continue;
+      const auto& ms = scene.materials[lm.points.region[i]];
+      const double mi =
+          (ms.solid_density * (1.0 - phi[i]) + rho_w * sat[i] * phi[i]) * lm.points.volume[i];
+      for (int c = 0; c < dim; ++c) {
+        changed = changed || mass[i * dim + c] != mi;
+        mass[i * dim + c] = mi;
+      }
+    }
+    if (changed && inertia) system->bump_version();
   }
 
   void commit_flow(double dt) {
@@ -991,7 +1014,10 @@ struct ParallelSimulation::Impl {
     }
     u.swap(x);
     residual_n = r;
-    if (fluid) commit_flow(dt);
+    if (fluid) {
+      commit_flow(dt);
+      update_mass();
+    }
     double peak = 0.0;
     for (Index i : map_u->owned_local) peak = std::max({peak, std::abs(r[i]), std::abs(f_ext[i])});
     force_peak = std::max(force_peak, max_all(peak));

@@ -344,6 +344,7 @@ struct Simulation::Impl {
   std::vector<std::uint8_t> fcreated;
   std::vector<DofCondition> fracture_bc;   // dof = point index
   std::vector<Index> fbc_of_point;         // [N] index into fracture_bc or -1
+  std::vector<double> sat_mass, phi_mass;  // scratch of update_mass()
   std::vector<DofCondition> fracture_inj;  // fracture_injection [kg/(m^3 s)], dof = point
   std::vector<Index> finj_of_point;        // [N] index into fracture_inj or -1
   std::vector<double> fsource;             // [P_f] s_f of the flow stage [1/s]
@@ -436,7 +437,7 @@ struct Simulation::Impl {
       }
     }
 
-    // Mass (92), dry: rho_s (1 - phi) V.
+    // Mass (92): rho_s (1 - phi) V dry; update_mass() adds the pore water with fluid.
     mass.assign(n_dofs, 0.0);
     for (Index i = 0; i < n_points; ++i) {
       const auto& ms = s.materials[m.points.region[i]];
@@ -535,6 +536,7 @@ struct Simulation::Impl {
     if (fluid) setup_flow(threads, mo.family);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
     if (!inertia && !rigid) freeze_isolated_points();
+    update_mass();
     evaluate_external(0.0, f_ext_n);
     if (!rigid) e_stored = mech->stored_energy(u);
 
@@ -1035,6 +1037,30 @@ struct Simulation::Impl {
     source_n = source;
   }
 
+  /// Mixture mass (2), (92) with fluid: [rho_s (1 - phi_i) + rho_w S_r,i phi_i] V_i from the
+  /// state at t_n (porosity (12) from eps_v), used by the inertia and the weight of the
+  /// next step (explicit in the step, so the mechanical tangent keeps its form). In place:
+  /// MechanicalSystem holds a span of `mass`. A changed mass with inertia changes the
+  /// Newmark tangent: its version is bumped.
+  void update_mass() {
+    if (!fluid || rigid) return;
+    sat_mass.resize(n_points);
+    phi_mass.resize(n_points);
+    flow->saturation(p, sat_mass);
+    flow->porosity(eps_v, phi_mass);
+    bool changed = false;
+    for (Index i = 0; i < n_points; ++i) {
+      const auto& ms = scene.materials[model.points.region[i]];
+      const double rho = ms.solid_density * (1.0 - phi_mass[i]) + rho_w * sat_mass[i] * phi_mass[i];
+      const double mi = rho * model.points.volume[i];
+      for (int c = 0; c < dim; ++c) {
+        changed = changed || mass[i * dim + c] != mi;
+        mass[i * dim + c] = mi;
+      }
+    }
+    if (changed && inertia) system->bump_version();
+  }
+
   void evaluate_external(double time, std::vector<double>& f) const {
     std::fill(f.begin(), f.end(), 0.0);
     for (const auto& fc : forces) {
@@ -1215,7 +1241,10 @@ struct Simulation::Impl {
     residual_n = r;
     for (Index i = 0; i < n_dofs; ++i)
       force_peak = std::max({force_peak, std::abs(r[i]), std::abs(f_ext[i])});
-    if (fluid) commit_flow(dt);
+    if (fluid) {
+      commit_flow(dt);
+      update_mass();
+    }
     f_ext_n = f_ext;
     t = t1;
     if (fracture && new_total > 0) {
@@ -1588,6 +1617,7 @@ struct Simulation::Impl {
     mech->update_bonds(broken);
     update_preconditioner();
     if (!inertia) freeze_isolated_points();
+    update_mass();  // from the restored p, eps_v (before the Newton state sets the version)
     if (rigid || !get_newton(c, "newton_mech", *newton, *system)) {
       system->bump_version();
       newton->invalidate();

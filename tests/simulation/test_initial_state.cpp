@@ -88,5 +88,44 @@ TEST(InitialState, PrecutCrackUnderSuctionMovesBoundedly) {
   EXPECT_LT(m.max_dp, 0.05 * 2.0e4);
 }
 
+// The weight of an unsaturated soil is its mixture density (2), (92): rho_s (1 - phi) +
+// rho_w S_r phi. The internal forces are pairwise, so the reaction of the held base of a
+// block under gravity equals the total weight exactly, which must include the pore water
+// at the state of t_n (S from the initial suction here).
+TEST(InitialState, BaseReactionUnderGravityIsTheMixtureWeight) {
+  std::ostringstream os;
+  os << "ppm: 1\ndimension: 2\ngeometry:\n"
+     << "  domain: {box: {min: [0, 0], max: [0.02, 0.03]}}\n  spacing: 0.001\n"
+     << "  horizon_ratio: 3\n"
+     << "  sets:\n    base: {box: {min: [-1, -1], max: [1, 0.00101]}}\n"
+     << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e7\n"
+     << "    shear_modulus: 0.6e7\n    solid_density: 2650\n    porosity: 0.4\n"
+     << "    fluid: {density: 1000, permeability: 1.0e-15, retention: {model: van_genuchten, "
+        "n: 1.8, air_entry: 1.0e4}}\n"
+     << "physics: {fluid: unsaturated, gravity: [0, -9.81]}\n"
+     << "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+     << "boundary_conditions:\n  - {set: base, displacement: {x: 0, y: 0}}\n"
+     << "time: {end: 1, step: 1}\nsolver: {newton: {rtol: 1.0e-10}}\n";
+  const auto scene = io::parse_scene_text(os.str(), "weight.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  const auto s0 = sim.saturation();
+  std::string why;
+  ASSERT_TRUE(sim.advance(1.0, &why)) << why;
+  double mixture = 0.0, dry = 0.0;
+  for (Index i = 0; i < model.points.size(); ++i) {
+    const double v = model.points.volume[i];
+    dry += 2650.0 * 0.6 * v * 9.81;
+    mixture += (2650.0 * 0.6 + 1000.0 * s0[i] * 0.4) * v * 9.81;
+  }
+  const auto r = sim.reaction("base");
+  std::cout << "base reaction " << r[1] << " N/m, mixture weight " << mixture << ", dry " << dry
+            << " (S_0 = " << s0[0] << ")\n";
+  EXPECT_GT(s0[0], 0.5);
+  EXPECT_LT(s0[0], 0.999);
+  EXPECT_NEAR(r[1], mixture, 1e-7 * mixture);
+  EXPECT_NEAR(r[0], 0.0, 1e-7 * mixture);
+}
+
 }  // namespace
 }  // namespace ppm::simulation
