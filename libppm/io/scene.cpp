@@ -935,6 +935,9 @@ const Schema<PhysicsSpec>& physics_schema() {
           "fracture_predictor", [](auto& p) -> auto& { return p.fracture_predictor; },
           {{"implicit", FracturePredictor::implicit},
            {"explicit", FracturePredictor::explicit_rate}}),
+      enumeration<PhysicsSpec, FractureForce>(
+          "fracture_force", [](auto& p) -> auto& { return p.fracture_force; },
+          {{"crossing", FractureForce::crossing}, {"paper", FractureForce::paper}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);

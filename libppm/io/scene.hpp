@@ -151,6 +151,15 @@ enum class FractureRetentionRule { capillary, paper };
 /// Only the undrained split uses it; drained and fixed_stress show p_f,n / the iterate.
 enum class FracturePredictor { implicit, explicit_rate };
 
+/// Bonds that carry the fracture water force (physics.fracture_force; issue 4):
+/// paper (default) — Gamma_force of design §6.2 (both ends fracture points, the bond
+///   broken): only the crossing bonds between the first rows, 5/34 of the traction at m = 3;
+/// crossing — every broken bond with a fracture-point end (the rows behind the fracture
+///   points take their fracture neighbour's S_f p_f), so a pressurized crack gets 31/34 of
+///   its pressure's traction at m = 3 (Sneddon within ~20 %). Not yet the default: example
+///   2's smoke run stalls with it at t = 4 s (docs/numerics.md).
+enum class FractureForce { crossing, paper };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
@@ -159,6 +168,7 @@ struct PhysicsSpec {
   SplitScheme split = SplitScheme::undrained;
   FractureRetentionRule fracture_retention = FractureRetentionRule::capillary;
   FracturePredictor fracture_predictor = FracturePredictor::implicit;
+  FractureForce fracture_force = FractureForce::paper;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

@@ -150,7 +150,7 @@ struct FractureFlow::Impl {
   std::vector<Index> fidx;  ///< [n] unknown or -1
   std::vector<Index> fpts;  ///< [P_f]
   std::vector<Index> created;
-  std::vector<std::uint8_t> gflow, gforce;
+  std::vector<std::uint8_t> gflow, gforce, gload;
   std::vector<double> wf;           ///< [nb*dim] (Gamma bonds of fracture points)
   std::vector<double> hf, zf, wsf;  ///< [P_f*dim], [P_f*dim], [P_f]
   std::vector<double> af;           ///< [P_f] flow aperture
@@ -340,6 +340,7 @@ FractureFlow::Impl::Impl(const discretization::Points& p, const discretization::
   fidx.assign(n, -1);
   gflow.assign(nb, 0);
   gforce.assign(nb, 0);
+  gload.assign(nb, 0);
   wf.assign(nb * dim, 0.0);
   qh.assign(nb, 0.0);
   update_damage();
@@ -434,6 +435,10 @@ void FractureFlow::Impl::rebuild_geometry() {
     const Index j = fam.neighbors[b];
     gflow[b] = (fidx[i] >= 0 && fidx[j] >= 0) ? 1 : 0;
     gforce[b] = (gflow[b] && broken[b]) ? 1 : 0;
+    // Crossing load (FractureForce::crossing): every broken bond with a fracture-point end
+    // carries S_f p_f, the own end's (1) or, from a point behind the fracture points, the
+    // neighbour's (2).
+    gload[b] = !broken[b] ? 0 : fidx[i] >= 0 ? 1 : fidx[j] >= 0 ? 2 : 0;
   }
   const Index p = pf();
   hf.assign(p * dim, 0.0);
@@ -761,6 +766,9 @@ const std::vector<std::uint8_t>& FractureFlow::gamma_flow() const {
 }
 const std::vector<std::uint8_t>& FractureFlow::gamma_force() const {
   return impl_->gforce;
+}
+const std::vector<std::uint8_t>& FractureFlow::crossing_load_bonds() const {
+  return impl_->gload;
 }
 
 double FractureFlow::flow_aperture(double raw) const {

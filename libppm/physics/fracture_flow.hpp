@@ -181,6 +181,13 @@ class FractureFlow {
   const std::vector<double>& damage() const;             ///< phi per point [N]
   const std::vector<std::uint8_t>& gamma_flow() const;   ///< per bond
   const std::vector<std::uint8_t>& gamma_force() const;  ///< per bond
+  /// Per bond b = (i -> j), the fracture water load of the crossing rule (scene
+  /// physics.fracture_force: crossing, an option): 0 none, 1 the bond is broken and i a fracture
+  /// point (i's S_f p_f), 2 broken, i not a fracture point and j one (j's S_f p_f). Every bond
+  /// crossing the crack from the fracture points' rows and the rows behind them carries the
+  /// fracture pressure, so a pressurized crack gets its traction (Gamma_force alone, both
+  /// ends fracture points, carries 5/34 of it at m = 3; docs/numerics.md).
+  const std::vector<std::uint8_t>& crossing_load_bonds() const;
 
   /// Raw aperture per fracture unknown from displacement u (N x dim) with the current
   /// bonds and the chosen rule (0 where a point has no usable broken bond).

@@ -691,7 +691,7 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
                                  double* tw) const {
   const double* x = xi.data() + b * D;
   const double rw = (1.0 - broken[b]) * omega[b];
-  const double spk = (fbond && fbond[b]) ? fsp[k] : sp[k];
+  const double spk = (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k] : sp[k];
   switch (kind[k]) {
     case Kind::small:
     case Kind::neo_hookean: {
@@ -1176,27 +1176,42 @@ void Mechanics::Impl::fracture_tangent(Index i, double* buf, const Index* slot_o
       for (int q = 0; q < D; ++q) kk[x * D + q] -= dq * v[x] * own[q];
   };
   const double vi = vol[i];
-  if (fdq[i] != 0.0) {
-    double v[D] = {};
-    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-      if (!fbond[b]) continue;
-      double w[D];
-      water_direction<D>(i, b, w);
-      const double vj = vol[fam.neighbors[b]];
-      for (int x = 0; x < D; ++x) v[x] += vj * w[x];
-    }
-    for (int x = 0; x < D; ++x) v[x] *= vi;
-    spread(i, v);
-  }
+  double vown[D] = {};  // the terms that move with q_i
   for (Index b = fam.begin(i); b < fam.end(i); ++b) {
     const Index j = fam.neighbors[b];
     const Index r = fam.reverse[b];
-    if (!fbond[r] || fdq[j] == 0.0) continue;
-    double w[D];
-    water_direction<D>(j, r, w);
-    const double c = -vi * vol[j];
-    for (int x = 0; x < D; ++x) w[x] *= c;
-    spread(j, w);
+    if (fbond[b]) {
+      // Own bond: + V_i V_j tw_i<b> q, q of i (flag 1) or of j (flag 2).
+      const Index k = fbond[b] == 2 ? j : i;
+      if (fdq[k] != 0.0) {
+        double w[D];
+        water_direction<D>(i, b, w);
+        if (k == i) {
+          for (int x = 0; x < D; ++x) vown[x] += vol[j] * w[x];
+        } else {
+          for (int x = 0; x < D; ++x) w[x] *= vi * vol[j];
+          spread(j, w);
+        }
+      }
+    }
+    if (fbond[r]) {
+      // Neighbour's bond r = (j -> i): - V_i V_j tw_j<r> q, q of j (flag 1) or of i (2).
+      const Index k = fbond[r] == 2 ? i : j;
+      if (fdq[k] != 0.0) {
+        double w[D];
+        water_direction<D>(j, r, w);
+        if (k == i) {
+          for (int x = 0; x < D; ++x) vown[x] -= vol[j] * w[x];
+        } else {
+          for (int x = 0; x < D; ++x) w[x] *= -vi * vol[j];
+          spread(j, w);
+        }
+      }
+    }
+  }
+  if (fdq[i] != 0.0) {
+    for (int x = 0; x < D; ++x) vown[x] *= vi;
+    spread(i, vown);
   }
 }
 

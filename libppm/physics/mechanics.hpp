@@ -56,6 +56,8 @@ struct WaterLoad {
   /// bulk undrained slope does not act on flagged bonds (their load has its own slope,
   /// below). Empty: no fracture water (the previous behaviour,
   /// bitwise). tangent() refuses flagged bonds at neo-Hookean points (InputError).
+  /// A flag of 2 on b = (i -> j) makes the kernel take fracture_saturation_pressure[j]
+  /// instead (FractureFlow::crossing_load_bonds: a bond from behind the fracture points).
   std::span<const std::uint8_t> fracture_bond{};
   std::span<const double> fracture_saturation_pressure{};
   /// Undrained fracture predictor (physics.fracture_predictor: undrained; issue 4): the

@@ -779,7 +779,9 @@ struct Simulation::Impl {
   /// The fracture water load of the mechanical stage from p~_f (current fracture set).
   void set_fracture_load() {
     ff->fracture_saturation_pressure(pf_tilde, fsp);
-    const auto& g = ff->gamma_force();
+    const auto& g = scene.physics.fracture_force == io::FractureForce::paper
+                        ? ff->gamma_force()
+                        : ff->crossing_load_bonds();
     gforce.assign(g.begin(), g.end());
   }
 

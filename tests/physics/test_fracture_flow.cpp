@@ -779,7 +779,7 @@ TEST(UndrainedFracture, ApertureGradientIsExact) {
   }
 }
 
-void check_fracture_load_tangent(int dim) {
+void check_fracture_load_tangent(int dim, bool crossing) {
   const double d = 0.01;
   Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
   if (dim == 2) {
@@ -823,8 +823,14 @@ void check_fracture_load_tangent(int dim) {
   Index sloped = 0;
   for (const double v : dq) sloped += v != 0.0;
   EXPECT_GT(sloped, 3);
+  const auto& flags = crossing ? ff.crossing_load_bonds() : ff.gamma_force();
+  if (crossing) {
+    Index twos = 0;
+    for (const auto v : flags) twos += v == 2;
+    EXPECT_GT(twos, 0) << "bonds from behind the fracture points";
+  }
   CsrMatrix k = mech.tangent_pattern();
-  ppm::physics::WaterLoad w{sp, {}, ff.gamma_force(), q};
+  ppm::physics::WaterLoad w{sp, {}, flags, q};
   w.d_fracture_saturation_pressure_d_aperture = dq;
   w.fracture_aperture_gradient = grad;
   mech.tangent(u, w, k);
@@ -833,7 +839,7 @@ void check_fracture_load_tangent(int dim) {
   for (const double v : kd) kmax = std::max(kmax, std::abs(v));
   // Without the slope the tangent misses the fracture-load term by this much.
   CsrMatrix k0 = mech.tangent_pattern();
-  mech.tangent(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, k0);
+  mech.tangent(u, ppm::physics::WaterLoad{sp, {}, flags, q}, k0);
   for (Index p = 0; p < k.nnz(); ++p) kf = std::max(kf, std::abs(k.val[p] - k0.val[p]));
   EXPECT_GT(kf, 1e-6 * kmax);
   const double h = 1e-7 * d;
@@ -842,10 +848,10 @@ void check_fracture_load_tangent(int dim) {
     const double v = uu[c];
     uu[c] = v + h;
     load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, fp);
+    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, flags, q}, fp);
     uu[c] = v - h;
     load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), q}, fmn);
+    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, flags, q}, fmn);
     uu[c] = v;
     for (Index r = 0; r < nd; ++r)
       err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
@@ -856,10 +862,12 @@ void check_fracture_load_tangent(int dim) {
 }
 
 TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences2D) {
-  check_fracture_load_tangent(2);
+  check_fracture_load_tangent(2, false);
+  check_fracture_load_tangent(2, true);
 }
 TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
-  check_fracture_load_tangent(3);
+  check_fracture_load_tangent(3, false);
+  check_fracture_load_tangent(3, true);
 }
 
 }  // namespace

@@ -347,14 +347,12 @@ TEST(FractureFlowRun, InjectionIntoAPreCutCrackOpensItAndBalancesTheWater) {
 // A pressurized centre crack (Sneddon): a = 6 mm, 48 x 48 mm plate held at its edges,
 // d = 1 mm, m = 3, fracture pressure 100 kPa on the crack's points, a drained skeleton (a
 // very compressible, immobile pore water), no breakage. Sneddon's plane-strain opening is
-// w(x) = 4 p (1 - nu^2) / E sqrt(a^2 - x^2). KNOWN DEFECT (issue 4), asserted so that a
-// fix shows: with Gamma_force as design §6.2 defines it (both ends fracture points, the
-// bond broken) only the crossing bonds between the two first rows (vertical offset d)
-// carry the fracture pressure. At m = 3 they hold sum_{o_y = 1} o_y^2 / sum o_y^2 = 5/34 =
-// 0.147 of the traction a pressure exerts across a plane, and the opening is that fraction
-// of Sneddon's (measured 0.12-0.17 here, 0.17-0.20 at a = 10 d). Once fixed, assert
-// Sneddon within 15 % instead.
-TEST(FractureFlowRun, PressurizedCrackOpensOnlyByTheFirstRowTraction) {
+// w(x) = 4 p (1 - nu^2) / E sqrt(a^2 - x^2). With physics.fracture_force: crossing (the
+// default) every broken bond with a fracture-point end carries the pressure: 31/34 of the
+// traction at m = 3. With `paper` (Gamma_force of design §6.2: both ends fracture points)
+// only the bonds between the two first rows do: 5/34 = 0.147 of it, and the crack opens
+// that fraction of Sneddon's.
+double sneddon_ratio(const std::string& force, double* lo_out) {
   const std::string text =
       "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [0.048, 0.048]}}\n"
       "  spacing: 0.001\n  horizon_ratio: 3\n"
@@ -369,7 +367,9 @@ TEST(FractureFlowRun, PressurizedCrackOpensOnlyByTheFirstRowTraction) {
       "    fracture: {energy_release_rate: 1.0e9}\n"
       "    fluid: {density: 1000, viscosity: 1.0e-3, permeability: 1.0e-25, bulk_modulus: "
       "1.0e3}\n"
-      "physics: {fluid: saturated, fracture_flow: true}\n"
+      "physics: {fluid: saturated, fracture_flow: true, fracture_force: " +
+      force +
+      "}\n"
       "boundary_conditions:\n  - {set: crack, fracture_pressure: 1.0e5}\n"
       "  - {set: left, displacement: {x: 0, y: 0}}\n"
       "  - {set: right, displacement: {x: 0, y: 0}}\n"
@@ -380,7 +380,7 @@ TEST(FractureFlowRun, PressurizedCrackOpensOnlyByTheFirstRowTraction) {
   const auto model = build_model(scene);
   Simulation sim(scene, model);
   std::string why;
-  ASSERT_TRUE(sim.advance(1.0, &why)) << why;
+  EXPECT_TRUE(sim.advance(1.0, &why)) << why;
   const double e = 9.0 * 1.0e9 * 0.6e9 / (3.0 * 1.0e9 + 0.6e9);
   const double nu = (3.0 * 1.0e9 - 2.0 * 0.6e9) / (2.0 * (3.0 * 1.0e9 + 0.6e9));
   const double p = 1.0e5, a = 0.006;
@@ -397,11 +397,24 @@ TEST(FractureFlowRun, PressurizedCrackOpensOnlyByTheFirstRowTraction) {
     hi = std::max(hi, af[i] / sneddon);
     ++count;
   }
-  std::cout << "pressurized crack: aperture / Sneddon in [" << lo << ", " << hi << "] over "
-            << count << " fracture points of the central half\n";
-  ASSERT_GT(count, 8);
-  EXPECT_GT(lo, 0.10);
-  EXPECT_LT(hi, 0.22) << "fixed? then assert Sneddon within 15 % (see comment)";
+  std::cout << "pressurized crack, fracture_force " << force << ": aperture / Sneddon in [" << lo
+            << ", " << hi << "] over " << count << " fracture points of the central half\n";
+  EXPECT_GT(count, 8);
+  *lo_out = lo;
+  return hi;
+}
+
+TEST(FractureFlowRun, PressurizedCrackOpensAsSneddonWithTheCrossingFractureForce) {
+  double lo = 0.0;
+  const double hi = sneddon_ratio("crossing", &lo);
+  // 31/34 of the traction, less the lattice's short-crack effect at a = 6 d: measured
+  // 0.79-0.86 (the paper rule's 0.137-0.150 against its nominal 0.147 shows that effect).
+  EXPECT_GT(lo, 0.75);
+  EXPECT_LT(hi, 1.0);
+  double lo_paper = 0.0;
+  const double hi_paper = sneddon_ratio("paper", &lo_paper);
+  EXPECT_GT(lo_paper, 0.10);
+  EXPECT_LT(hi_paper, 0.22);
 }
 
 /// Example 1's soil (issue 4): K = 13.46 GPa, mu_s = 10.95 GPa, G_c = 95 J/m^2,
