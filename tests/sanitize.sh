@@ -11,19 +11,24 @@
 # written; 1 otherwise (2: configure or build failed).
 # Environment: PPM_SANITIZE_JOBS (parallel build and ctest jobs, default: nproc),
 # PPM_SANITIZE_CTEST_ARGS (extra ctest arguments, e.g. "-R Mechanics" for a partial run),
-# PPM_SANITIZE_NO_BUILD=1 (reuse an existing build).
+# PPM_SANITIZE_NO_BUILD=1 (reuse an existing build), PPM_SANITIZE_TIMEOUT_SCALE (default 4:
+# every test's ctest TIMEOUT is multiplied by it for this run only, see
+# tests/sanitizers/scale_timeouts.cmake; tests without a TIMEOUT get 1500 s times it).
 set -uo pipefail
 src=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${1:-$src/build-sanitize}
 jobs=${PPM_SANITIZE_JOBS:-$(nproc)}
+scale=${PPM_SANITIZE_TIMEOUT_SCALE:-4}
+[[ $scale =~ ^[1-9][0-9]*$ ]] ||
+  { echo "sanitize: PPM_SANITIZE_TIMEOUT_SCALE must be a positive integer" >&2; exit 2; }
 supp=$src/tests/sanitizers
 
-# Excluded tests (docs/sanitizers.md, "What is excluded"):
+# Excluded tests (docs/sanitizers.md, "What is excluded"; the MPI tests run in a second
+# pass below):
 # - label fuzz (fuzz.build, fuzz.*): the libFuzzer targets are a separate clang++ build
 #   that is always instrumented with ASan + UBSan + libFuzzer, whatever PPM_SANITIZE says;
 #   they run in the ordinary suite already, and in this tree fuzz.build would recompile
 #   the whole of libppm with clang++ a second time.
-select=(-LE fuzz)
 
 start=$(date +%s)
 if [[ ${PPM_SANITIZE_NO_BUILD:-0} != 1 ]]; then
@@ -57,19 +62,43 @@ export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:abort_on_error=1:suppressions=$supp/ubsan.supp"
 export LD_PRELOAD=$keep_dri${LD_PRELOAD:+:$LD_PRELOAD}
 
-cd "$build" || exit 2
+# ctest runs from a wrapper folder whose CTestTestfile.cmake scales every TIMEOUT and then
+# reads the real build tree (tests/sanitizers/scale_timeouts.cmake); each test still runs
+# in its own build folder.
+wrap=$build/sanitize-ctest
+mkdir -p "$wrap"
+{
+  echo "# Written by tests/sanitize.sh: the tests of $build, every TIMEOUT times $scale."
+  echo "set(PPM_TIMEOUT_SCALE $scale)"
+  echo "include(\"$supp/scale_timeouts.cmake\")"
+  echo "subdirs(\"$build\")"
+} >"$wrap/CTestTestfile.cmake"
+cd "$wrap" || exit 2
 log=$build/Testing/sanitize-ctest.log
 mkdir -p "$build/Testing"
+# Pass 1: everything but the fuzz and MPI tests.
 # shellcheck disable=SC2086
-ctest -j "$jobs" --output-on-failure --no-tests=error "${select[@]}" --output-log "$log" \
-  ${PPM_SANITIZE_CTEST_ARGS:-}
+ctest -j "$jobs" --output-on-failure --no-tests=error --timeout $((1500 * scale)) \
+  -LE "fuzz|mpi" --output-log "$log" ${PPM_SANITIZE_CTEST_ARGS:-}
 ctest_rc=$?
+# Pass 2: the MPI tests (label mpi, tests/parallel, under mpirun) with ASan's slow (DWARF)
+# unwinder on malloc. Open MPI and PMIx are built without frame pointers, so the fast
+# unwinder stops inside them, and a block they keep at MPI_Finalize (from vasprintf) shows
+# no frame that lsan.supp could name; the slow unwinder is too slow for the whole suite.
+# shellcheck disable=SC2086
+ASAN_OPTIONS=$ASAN_OPTIONS:fast_unwind_on_malloc=0 \
+  ctest -j "$jobs" --output-on-failure --timeout $((1500 * scale)) -L mpi -LE fuzz \
+  --output-log "$log.mpi" ${PPM_SANITIZE_CTEST_ARGS:-}
+((ctest_rc == 0)) && ctest_rc=$?
 done_at=$(date +%s)
 
 echo
 echo "==== sanitizer summary ($build)"
-grep -E '^[0-9]+% tests passed' "$log" || echo "ctest: no summary line (rc $ctest_rc)"
-grep -A200 -E '^The following tests FAILED' "$log" | sed -n '2,200p' | grep -E '^\s+[0-9]+ - ' || true
+for l in "$log" "$log.mpi"; do
+  grep -E '^[0-9]+% tests passed' "$l" 2>/dev/null || echo "ctest: no summary line in $l"
+  grep -A200 -E '^The following tests FAILED' "$l" 2>/dev/null | sed -n '2,200p' |
+    grep -E '^\s+[0-9]+ - ' || true
+done
 nrep=0
 for f in "$reports"/*; do
   [[ -s $f ]] || continue

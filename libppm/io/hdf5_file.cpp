@@ -3,12 +3,19 @@
 // File::fail, with the innermost message of HDF5's error stack appended.
 #include "io/hdf5_file.hpp"
 
+#include <fcntl.h>
 #include <hdf5.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <map>
+#include <set>
 #include <system_error>
+#include <tuple>
 #include <type_traits>
 #include <utility>
 
@@ -220,6 +227,807 @@ std::string join(const std::string& base, const std::string& name) {
   return base.back() == '/' ? base + name : base + "/" + name;
 }
 
+// ====================================================================== Screen
+
+/// Raw-byte checks of a file opened for reading, made before libhdf5 decodes the same
+/// structures (hdf5_file.hpp; tests/fuzz/README.md, "libhdf5 defects"). libhdf5 1.10.8
+/// trusts several fields of a file: attribute names are strdup'ed without a bound,
+/// attribute data of nelem x size bytes is copied out of a message that may be shorter
+/// (or allocated first: the 13 GB malloc), a global heap collection whose objects do not
+/// tile it makes its parser loop forever or read past it, a variable-length string's
+/// heap index is used unchecked, and a float type with bit fields outside its size
+/// overflows in H5T__bit_find during conversion. The screen accepts exactly the subset
+/// of HDF5 1.10's format that ppm's writer (and h5py with its defaults) produce:
+/// superblock versions 0-3 with 8-byte offsets and lengths; object header versions 1
+/// and 2 with continuation chunks; symbol-table and compact (link message) groups with
+/// hard links; datasets of IEEE float32/64 or standard 1/2/4/8-byte integers or strings,
+/// contiguous / compact / version-3 chunked, filters deflate, shuffle and fletcher32;
+/// attributes of those types and variable-length strings, stored in the object header.
+/// Anything else (shared or committed messages, dense link or attribute storage, soft and
+/// external links, external data files, compound/enum/array/reference/opaque/time/
+/// bitfield/variable-length-sequence types, virtual datasets, layout version 4 chunk
+/// indexes) is refused before libhdf5 sees it. Addresses are relative to the superblock.
+class Screen {
+ public:
+  /// Reason for refusing a structure, caught at the File boundary and turned into
+  /// an InputError naming the file and object.
+  struct Refused {
+    std::string what;
+  };
+
+  explicit Screen(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw Refused{"cannot open for reading"};
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0) throw Refused{"cannot stat the file"};
+    size_ = static_cast<std::uint64_t>(st.st_size);
+    superblock();
+  }
+  ~Screen() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Screen(const Screen&) = delete;
+  Screen& operator=(const Screen&) = delete;
+
+  std::uint64_t root() const { return root_; }
+
+  /// Checks the object header at `addr` (once per address) and every message in it.
+  void header(std::uint64_t addr) {
+    if (headers_ok_.count(addr) != 0) return;
+    Object obj;
+    parse_header(addr, obj);
+    finish_dataset(obj);
+    headers_ok_.insert(addr);
+  }
+
+ private:
+  static constexpr std::uint64_t kUndef = ~std::uint64_t{0};
+  /// Largest metadata block read (an object header chunk, a heap collection).
+  static constexpr std::uint64_t kMaxBlock = std::uint64_t{64} << 20;
+
+  /// A bounds-checked little-endian cursor over a block.
+  class Cursor {
+   public:
+    Cursor(const std::uint8_t* data, std::size_t size, const char* what)
+        : p_(data), n_(size), what_(what) {}
+    std::size_t pos() const { return pos_; }
+    std::size_t left() const { return n_ - pos_; }
+    const std::uint8_t* here() const { return p_ + pos_; }
+    void need(std::size_t k) const {
+      if (k > left()) throw Refused{std::string(what_) + " is truncated"};
+    }
+    std::uint64_t u(std::size_t bytes) {
+      need(bytes);
+      std::uint64_t v = 0;
+      for (std::size_t b = 0; b < bytes; ++b) v |= std::uint64_t{p_[pos_ + b]} << (8 * b);
+      pos_ += bytes;
+      return v;
+    }
+    void skip(std::size_t k) {
+      need(k);
+      pos_ += k;
+    }
+    void seek(std::size_t k) {
+      if (k > n_) throw Refused{std::string(what_) + " is truncated"};
+      pos_ = k;
+    }
+
+   private:
+    const std::uint8_t* p_;
+    std::size_t n_;
+    std::size_t pos_ = 0;
+    const char* what_;
+  };
+
+  /// Decoded datatype: class, on-disk element size, encoded length.
+  struct Type {
+    int cls = -1;
+    std::uint64_t size = 0;  ///< bytes per element in the file (16 for a vlen string)
+    std::size_t encoded = 0;
+  };
+  /// What a dataset's header says, checked for consistency once it is all read.
+  struct Object {
+    bool has_type = false, has_space = false, has_layout = false;
+    Type type;
+    std::uint64_t elements = 0;
+    int rank = 0;
+    int layout = -1;  ///< 0 compact, 1 contiguous, 2 chunked
+    std::uint64_t layout_size = 0, layout_addr = kUndef;
+    int chunk_rank = 0;
+    std::uint64_t chunk_last = 0;
+    std::uint64_t fill_size = 0;  ///< of a defined fill value
+  };
+
+  static std::string num(std::uint64_t v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%llu", static_cast<unsigned long long>(v));
+    return buf;
+  }
+
+  std::vector<std::uint8_t> read(std::uint64_t addr, std::uint64_t len, const char* what) const {
+    if (addr == kUndef || addr >= limit_ || len > limit_ - addr) {
+      throw Refused{std::string(what) + " at address " + num(addr) + " (" + num(len) +
+                    " bytes) lies beyond the end of the file (" + num(limit_) + " bytes)"};
+    }
+    if (len > kMaxBlock)
+      throw Refused{std::string(what) + " of " + num(len) + " bytes is too large"};
+    std::vector<std::uint8_t> out(static_cast<std::size_t>(len));
+    std::size_t got = 0;
+    while (got < out.size()) {
+      const ssize_t r =
+          ::pread(fd_, out.data() + got, out.size() - got, static_cast<off_t>(base_ + addr + got));
+      if (r <= 0) throw Refused{std::string("cannot read ") + what};
+      got += static_cast<std::size_t>(r);
+    }
+    return out;
+  }
+
+  void check_addr(std::uint64_t addr, const char* what) const {
+    if (addr != kUndef && addr >= limit_) {
+      throw Refused{std::string(what) + " address " + num(addr) +
+                    " lies beyond the end of the file"};
+    }
+  }
+
+  void superblock() {
+    static const std::uint8_t sig[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+    std::uint64_t at = 0;
+    for (;;) {
+      if (at + 8 > size_) throw Refused{"no HDF5 superblock found"};
+      std::uint8_t buf[8];
+      if (::pread(fd_, buf, 8, static_cast<off_t>(at)) != 8) throw Refused{"cannot read the file"};
+      if (std::memcmp(buf, sig, 8) == 0) break;
+      at = at == 0 ? 512 : 2 * at;
+    }
+    base_ = at;
+    limit_ = size_ - base_;
+    const std::vector<std::uint8_t> sb = read(0, std::min<std::uint64_t>(limit_, 96), "superblock");
+    Cursor c(sb.data(), sb.size(), "superblock");
+    c.skip(8);
+    const auto version = c.u(1);
+    std::uint64_t base_field = 0, eof = 0, root = 0, extension = kUndef;
+    if (version <= 1) {
+      c.skip(4);
+      const auto offsets = c.u(1), lengths = c.u(1);
+      if (offsets != 8 || lengths != 8) {
+        throw Refused{"superblock with " + num(offsets) + "-byte addresses and " + num(lengths) +
+                      "-byte lengths (ppm reads 8-byte ones only)"};
+      }
+      c.skip(1);
+      leaf_k_ = c.u(2);
+      internal_k_ = c.u(2);
+      if (leaf_k_ == 0 || internal_k_ == 0 || leaf_k_ > 1024 || internal_k_ > 1024) {
+        throw Refused{"superblock group B-tree ranks " + num(leaf_k_) + " / " + num(internal_k_)};
+      }
+      c.skip(4 + (version == 1 ? 4 : 0));
+      base_field = c.u(8);
+      c.u(8);  // free-space info (unused since 1.6)
+      eof = c.u(8);
+      const auto driver = c.u(8);
+      if (driver != kUndef) throw Refused{"superblock names a driver information block"};
+      c.u(8);  // root link name offset
+      root = c.u(8);
+    } else if (version <= 3) {
+      const auto offsets = c.u(1), lengths = c.u(1);
+      if (offsets != 8 || lengths != 8) {
+        throw Refused{"superblock with " + num(offsets) + "-byte addresses and " + num(lengths) +
+                      "-byte lengths (ppm reads 8-byte ones only)"};
+      }
+      c.u(1);  // flags
+      base_field = c.u(8);
+      extension = c.u(8);
+      eof = c.u(8);
+      root = c.u(8);
+    } else {
+      throw Refused{"superblock version " + num(version) + " (HDF5 1.10 writes 0 to 3)"};
+    }
+    if (base_field != base_) {
+      throw Refused{"superblock base address " + num(base_field) + " is not where it is (" +
+                    num(base_) + ")"};
+    }
+    if (eof > limit_) {
+      throw Refused{"truncated file: the superblock says " + num(eof) + " bytes, the file has " +
+                    num(limit_)};
+    }
+    limit_ = eof;
+    check_addr(root, "root group");
+    if (root == kUndef) throw Refused{"no root group"};
+    root_ = root;
+    if (extension != kUndef) header(extension);
+  }
+
+  // ---------------------------------------------------------------- object headers
+
+  void parse_header(std::uint64_t addr, Object& obj) {
+    const std::vector<std::uint8_t> pre =
+        read(addr, std::min<std::uint64_t>(limit_ - std::min(addr, limit_), 64), "object header");
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> chunks;  // continuation blocks
+    int version = 0;
+    bool corder = false;
+    if (pre.size() >= 4 && std::memcmp(pre.data(), "OHDR", 4) == 0) {
+      version = 2;
+      Cursor c(pre.data(), pre.size(), "object header");
+      c.skip(4);
+      if (c.u(1) != 2) throw Refused{"object header version is not 2 after OHDR"};
+      const auto flags = c.u(1);
+      if ((flags & 0xC0) != 0) throw Refused{"object header with reserved flags set"};
+      corder = (flags & 0x04) != 0;
+      if ((flags & 0x20) != 0) c.skip(16);
+      if ((flags & 0x10) != 0) c.skip(4);
+      const std::size_t width = std::size_t{1} << (flags & 3);
+      const std::uint64_t size0 = c.u(width);
+      const std::uint64_t start = addr + c.pos();
+      if (size0 > kMaxBlock) throw Refused{"object header chunk too large"};
+      const auto chunk = read(start, size0 + 4, "object header");
+      messages(chunk.data(), static_cast<std::size_t>(size0), 2, corder, obj, chunks);
+    } else {
+      if (pre.empty() || pre[0] != 1) {
+        throw Refused{"no object header at address " + num(addr) + " (version " +
+                      (pre.empty() ? std::string("?") : num(pre[0])) + ")"};
+      }
+      version = 1;
+      Cursor c(pre.data(), pre.size(), "object header");
+      c.skip(2);
+      c.u(2);  // number of messages
+      c.u(4);  // reference count
+      const std::uint64_t size0 = c.u(4);
+      const auto chunk = read(addr + 16, size0, "object header");
+      messages(chunk.data(), chunk.size(), 1, false, obj, chunks);
+    }
+    std::set<std::uint64_t> seen{addr};
+    for (std::size_t k = 0; k < chunks.size(); ++k) {
+      const auto [caddr, clen] = chunks[k];
+      if (!seen.insert(caddr).second || chunks.size() > 1024) {
+        throw Refused{"object header continuation chunks form a loop"};
+      }
+      const auto block = read(caddr, clen, "object header continuation");
+      if (version == 1) {
+        messages(block.data(), block.size(), 1, false, obj, chunks);
+      } else {
+        if (block.size() < 8 || std::memcmp(block.data(), "OCHK", 4) != 0) {
+          throw Refused{"object header continuation without its OCHK signature"};
+        }
+        messages(block.data() + 4, block.size() - 8, 2, corder, obj, chunks);
+      }
+    }
+  }
+
+  void messages(const std::uint8_t* data, std::size_t size, int version, bool corder, Object& obj,
+                std::vector<std::pair<std::uint64_t, std::uint64_t>>& chunks) {
+    Cursor c(data, size, "object header chunk");
+    const std::size_t head = version == 1 ? 8 : (corder ? 6 : 4);
+    while (c.left() >= head) {
+      std::uint64_t type = 0, len = 0, flags = 0;
+      if (version == 1) {
+        type = c.u(2);
+        len = c.u(2);
+        flags = c.u(1);
+        c.skip(3);
+        if (len % 8 != 0) throw Refused{"object header message not aligned to 8 bytes"};
+      } else {
+        type = c.u(1);
+        len = c.u(2);
+        flags = c.u(1);
+        if (corder) c.skip(2);
+      }
+      c.need(static_cast<std::size_t>(len));
+      message(type, flags, c.here(), static_cast<std::size_t>(len), obj, chunks);
+      c.skip(static_cast<std::size_t>(len));
+    }
+    if (version == 1 && c.left() != 0) throw Refused{"object header chunk ends inside a message"};
+  }
+
+  void message(std::uint64_t type, std::uint64_t flags, const std::uint8_t* d, std::size_t n,
+               Object& obj, std::vector<std::pair<std::uint64_t, std::uint64_t>>& chunks) {
+    if ((flags & 0x02) != 0) throw Refused{"shared object header message (type " + num(type) + ")"};
+    Cursor c(d, n, "object header message");
+    switch (type) {
+      case 0x00:  // NIL
+      case 0x0E:  // old modification time
+      case 0x12:  // modification time
+      case 0x13:  // B-tree 'K' values
+      case 0x16:  // reference count
+      case 0x17:  // file space info (superblock extension)
+        return;
+      case 0x01: {
+        const auto [elements, rank, len] = dataspace(c);
+        obj.has_space = true;
+        obj.elements = elements;
+        obj.rank = rank;
+        return;
+      }
+      case 0x02: {  // link info
+        if (c.u(1) != 0) throw Refused{"link info message version"};
+        const auto f = c.u(1);
+        if ((f & ~std::uint64_t{3}) != 0) throw Refused{"link info message flags"};
+        if ((f & 1) != 0) c.skip(8);
+        if (c.u(8) != kUndef)
+          throw Refused{"dense link storage (fractal heap) is not used by ppm files"};
+        check_addr(c.u(8), "link name index");
+        if ((f & 2) != 0) check_addr(c.u(8), "link creation order index");
+        return;
+      }
+      case 0x03: {
+        obj.type = datatype(c, 0);
+        obj.has_type = true;
+        if (obj.type.cls != 0 && obj.type.cls != 1 && obj.type.cls != 3) {
+          throw Refused{"dataset of a variable-length type (ppm datasets are numbers)"};
+        }
+        return;
+      }
+      case 0x04: {  // old fill value
+        const auto size = c.u(4);
+        c.need(static_cast<std::size_t>(size));
+        obj.fill_size = size;
+        return;
+      }
+      case 0x05: {  // fill value
+        const auto v = c.u(1);
+        if (v == 1 || v == 2) {
+          c.skip(2);
+          const auto defined = c.u(1);
+          if (v == 1 || defined != 0) {
+            const auto size = c.u(4);
+            c.need(static_cast<std::size_t>(size));
+            obj.fill_size = size;
+          }
+        } else if (v == 3) {
+          const auto f = c.u(1);
+          if ((f & 0x20) != 0) {
+            const auto size = c.u(4);
+            c.need(static_cast<std::size_t>(size));
+            obj.fill_size = size;
+          }
+        } else {
+          throw Refused{"fill value message version " + num(v)};
+        }
+        return;
+      }
+      case 0x06: {  // link (compact groups)
+        if (c.u(1) != 1) throw Refused{"link message version"};
+        const auto f = c.u(1);
+        if ((f & ~std::uint64_t{0x1F}) != 0) throw Refused{"link message flags"};
+        const auto kind = (f & 0x08) != 0 ? c.u(1) : 0;
+        if ((f & 0x04) != 0) c.skip(8);
+        if ((f & 0x10) != 0 && c.u(1) > 1) throw Refused{"link name character set"};
+        const auto len = c.u(std::size_t{1} << (f & 3));
+        if (len == 0) throw Refused{"link with an empty name"};
+        c.skip(static_cast<std::size_t>(len));
+        if (kind != 0) throw Refused{"soft or external link (ppm files use only hard links)"};
+        check_addr(c.u(8), "link target");
+        return;
+      }
+      case 0x08:
+        layout(c, obj);
+        return;
+      case 0x0A: {  // group info
+        if (c.u(1) != 0) throw Refused{"group info message version"};
+        const auto f = c.u(1);
+        if ((f & 1) != 0) c.skip(4);
+        if ((f & 2) != 0) c.skip(4);
+        return;
+      }
+      case 0x0B:
+        pipeline(c);
+        return;
+      case 0x0C:
+        attribute(c);
+        return;
+      case 0x0D:  // comment: a NUL-terminated string libhdf5 strdup's
+        if (std::memchr(d, 0, n) == nullptr) throw Refused{"object comment without its NUL"};
+        return;
+      case 0x10: {  // continuation
+        const auto addr = c.u(8), len = c.u(8);
+        if (len == 0 || len > kMaxBlock)
+          throw Refused{"object header continuation of " + num(len) + " bytes"};
+        if (addr == kUndef || addr >= limit_ || len > limit_ - addr) {
+          throw Refused{"object header continuation beyond the end of the file"};
+        }
+        chunks.emplace_back(addr, len);
+        return;
+      }
+      case 0x11: {  // symbol table
+        const auto btree = c.u(8), heap = c.u(8);
+        if (btree == kUndef || heap == kUndef)
+          throw Refused{"symbol table without its B-tree or heap"};
+        symbol_table(btree, heap);
+        return;
+      }
+      case 0x15: {  // attribute info
+        if (c.u(1) != 0) throw Refused{"attribute info message version"};
+        const auto f = c.u(1);
+        if ((f & ~std::uint64_t{3}) != 0) throw Refused{"attribute info message flags"};
+        if ((f & 1) != 0) c.skip(2);
+        if (c.u(8) != kUndef) {
+          throw Refused{"dense attribute storage (fractal heap) is not used by ppm files"};
+        }
+        c.u(8);
+        if ((f & 2) != 0) c.u(8);
+        return;
+      }
+      case 0x07:
+        throw Refused{"dataset stored in external files"};
+      default:
+        throw Refused{"object header message of type " + num(type) + " is not used by ppm files"};
+    }
+  }
+
+  /// An old-style group (symbol table message): its local heap of link names must end in a
+  /// NUL, since libhdf5 strdup's and strcmp's names at offsets into it without a bound;
+  /// its version-1 B-tree nodes and symbol nodes must hold no more entries than their
+  /// rank allows, with name offsets inside the heap and addresses inside the file.
+  void symbol_table(std::uint64_t btree, std::uint64_t heap) {
+    if (!tables_ok_.insert(btree).second) return;
+    const auto h = read(heap, 32, "group name heap");
+    if (std::memcmp(h.data(), "HEAP", 4) != 0 || h[4] != 0) {
+      throw Refused{"no group name heap (HEAP, version 0) at " + num(heap)};
+    }
+    Cursor c(h.data(), h.size(), "group name heap");
+    c.skip(8);
+    const auto size = c.u(8);
+    c.u(8);  // free list
+    const auto data = read(c.u(8), size, "group name heap data");
+    if (data.empty() || data.back() != 0) {
+      throw Refused{"group name heap at " + num(heap) + " does not end in a NUL"};
+    }
+    std::size_t nodes = 0;
+    btree_node(btree, size, -1, nodes);
+  }
+
+  void btree_node(std::uint64_t addr, std::uint64_t heap_size, int level, std::size_t& nodes) {
+    if (++nodes > 100000) throw Refused{"group B-tree of more than 100000 nodes"};
+    const std::uint64_t two_k = 2 * internal_k_;
+    const auto node = read(addr, 24 + (2 * two_k + 1) * 8, "group B-tree node");
+    Cursor c(node.data(), node.size(), "group B-tree node");
+    if (std::memcmp(node.data(), "TREE", 4) != 0)
+      throw Refused{"no group B-tree node at " + num(addr)};
+    c.skip(4);
+    if (c.u(1) != 0) throw Refused{"group B-tree node of another type at " + num(addr)};
+    const auto this_level = static_cast<int>(c.u(1));
+    const auto entries = c.u(2);
+    if ((level >= 0 && this_level != level) || this_level > 32) {
+      throw Refused{"group B-tree node at " + num(addr) + " on the wrong level"};
+    }
+    if (entries > two_k) {
+      throw Refused{"group B-tree node at " + num(addr) + " with " + num(entries) + " entries"};
+    }
+    check_addr(c.u(8), "group B-tree sibling");
+    check_addr(c.u(8), "group B-tree sibling");
+    for (std::uint64_t k = 0; k <= entries; ++k) {
+      if (c.u(8) >= heap_size) throw Refused{"group B-tree key outside the name heap"};
+      if (k == entries) break;
+      const auto child = c.u(8);
+      if (child == kUndef || child >= limit_) throw Refused{"group B-tree child beyond the file"};
+      if (this_level > 0) {
+        btree_node(child, heap_size, this_level - 1, nodes);
+      } else {
+        symbol_node(child, heap_size);
+      }
+    }
+  }
+
+  void symbol_node(std::uint64_t addr, std::uint64_t heap_size) const {
+    const std::uint64_t two_k = 2 * leaf_k_;
+    const auto node = read(addr, 8 + two_k * 40, "group symbol node");
+    Cursor c(node.data(), node.size(), "group symbol node");
+    if (std::memcmp(node.data(), "SNOD", 4) != 0 || node[4] != 1) {
+      throw Refused{"no group symbol node (SNOD, version 1) at " + num(addr)};
+    }
+    c.skip(6);
+    const auto symbols = c.u(2);
+    if (symbols > two_k) {
+      throw Refused{"group symbol node at " + num(addr) + " with " + num(symbols) + " entries"};
+    }
+    for (std::uint64_t k = 0; k < symbols; ++k) {
+      if (c.u(8) >= heap_size) throw Refused{"group member name outside the name heap"};
+      const auto header = c.u(8);
+      if (header == kUndef || header >= limit_) throw Refused{"group member beyond the file"};
+      const auto cache = c.u(4);
+      c.skip(4);
+      if (cache > 2) throw Refused{"group member cache type " + num(cache)};
+      const auto a = c.u(8), b = c.u(8);
+      if (cache == 1) {
+        check_addr(a, "group member B-tree");
+        check_addr(b, "group member name heap");
+      }
+    }
+  }
+
+  /// Elements, rank (-1 null) and encoded length of a dataspace message.
+  std::tuple<std::uint64_t, int, std::size_t> dataspace(Cursor& c) const {
+    const std::size_t start = c.pos();
+    const auto version = c.u(1);
+    const auto rank = c.u(1);
+    const auto flags = c.u(1);
+    if (rank > 32) throw Refused{"dataspace of rank " + num(rank)};
+    if ((flags & ~std::uint64_t{1}) != 0) throw Refused{"dataspace flags"};
+    int kind = 1;  // 0 scalar, 1 simple, 2 null
+    if (version == 1) {
+      c.skip(5);
+      kind = rank == 0 ? 0 : 1;
+    } else if (version == 2) {
+      kind = static_cast<int>(c.u(1));
+      if (kind > 2 || ((kind != 1) != (rank == 0))) throw Refused{"dataspace type"};
+    } else {
+      throw Refused{"dataspace version " + num(version)};
+    }
+    std::uint64_t elements = kind == 2 ? 0 : 1;
+    std::vector<std::uint64_t> dims(rank);
+    for (auto& d : dims) {
+      d = c.u(8);
+      if (d != 0 && elements > (std::uint64_t{1} << 60) / d) throw Refused{"dataspace too large"};
+      elements *= d;
+    }
+    if ((flags & 1) != 0) {
+      for (const auto d : dims) {
+        const auto m = c.u(8);
+        if (m != kUndef && m < d) throw Refused{"dataspace maximum below its size"};
+      }
+    }
+    return {elements, kind == 2 ? -1 : static_cast<int>(rank), c.pos() - start};
+  }
+
+  /// A datatype message (also nested: the base of a vlen string), of the kinds above.
+  Type datatype(Cursor& c, int depth) const {
+    const std::size_t start = c.pos();
+    const auto b0 = c.u(1);
+    const int cls = static_cast<int>(b0 & 0x0F);
+    const auto version = b0 >> 4;
+    const auto bits = c.u(3);
+    const auto size = c.u(4);
+    if (version < 1 || version > 4) throw Refused{"datatype version " + num(version)};
+    Type t;
+    t.cls = cls;
+    t.size = size;
+    switch (cls) {
+      case 0: {  // integer
+        const auto offset = c.u(2), precision = c.u(2);
+        if ((size != 1 && size != 2 && size != 4 && size != 8) || offset != 0 ||
+            precision != 8 * size || (bits & ~std::uint64_t{0x0F}) != 0 || (bits & 0x06) != 0) {
+          throw Refused{"integer datatype that is not a standard 1, 2, 4 or 8-byte integer"};
+        }
+        break;
+      }
+      case 1: {  // float: only IEEE 754 binary32 / binary64, either byte order
+        const auto offset = c.u(2), precision = c.u(2);
+        const auto epos = c.u(1), esize = c.u(1), mpos = c.u(1), msize = c.u(1);
+        const auto bias = c.u(4);
+        const bool f64 = size == 8 && precision == 64 && epos == 52 && esize == 11 && mpos == 0 &&
+                         msize == 52 && bias == 1023 && (bits >> 8) == 63;
+        const bool f32 = size == 4 && precision == 32 && epos == 23 && esize == 8 && mpos == 0 &&
+                         msize == 23 && bias == 127 && (bits >> 8) == 31;
+        if (!(f64 || f32) || offset != 0 || (bits & 0xFE) != 0x20) {
+          throw Refused{"floating-point datatype that is not IEEE binary32 or binary64"};
+        }
+        break;
+      }
+      case 3:  // fixed-length string
+        if (size == 0 || size > (std::uint64_t{1} << 24) || (bits & 0x0F) > 2 ||
+            ((bits >> 4) & 0x0F) > 1 || (bits >> 8) != 0) {
+          throw Refused{"string datatype"};
+        }
+        break;
+      case 9: {  // variable-length: strings only
+        if (depth > 0 || (bits & 0x0F) != 1 || ((bits >> 4) & 0x0F) > 2 ||
+            ((bits >> 8) & 0x0F) > 1 || (bits >> 12) != 0) {
+          throw Refused{"variable-length datatype that is not a string"};
+        }
+        const Type base = datatype(c, depth + 1);
+        if (base.cls != 0 || base.size != 1) throw Refused{"variable-length string of non-bytes"};
+        t.size = 16;  // length (4), heap collection address (8), object index (4)
+        break;
+      }
+      default:
+        throw Refused{"datatype class " + num(cls) +
+                      " (ppm files hold only integers, IEEE floats and strings)"};
+    }
+    t.encoded = c.pos() - start;
+    return t;
+  }
+
+  void layout(Cursor& c, Object& obj) const {
+    const auto version = c.u(1);
+    if (version != 3 && version != 4) throw Refused{"data layout version " + num(version)};
+    const auto cls = c.u(1);
+    obj.has_layout = true;
+    obj.layout = static_cast<int>(cls);
+    switch (cls) {
+      case 0: {  // compact
+        obj.layout_size = c.u(2);
+        c.need(static_cast<std::size_t>(obj.layout_size));
+        return;
+      }
+      case 1:  // contiguous
+        obj.layout_addr = c.u(8);
+        obj.layout_size = c.u(8);
+        return;
+      case 2: {
+        if (version != 3) throw Refused{"chunk index of layout version 4 is not used by ppm files"};
+        const auto ndims = c.u(1);
+        if (ndims < 2 || ndims > 33) throw Refused{"chunked layout of rank " + num(ndims)};
+        obj.layout_addr = c.u(8);
+        check_addr(obj.layout_addr, "chunk B-tree");
+        obj.chunk_rank = static_cast<int>(ndims) - 1;
+        std::uint64_t bytes = 1;
+        for (std::uint64_t k = 0; k < ndims; ++k) {
+          const auto d = c.u(4);
+          if (d == 0) throw Refused{"chunk dimension 0"};
+          bytes *= d;
+          if (bytes > (std::uint64_t{1} << 32)) throw Refused{"chunks of more than 4 GiB"};
+          obj.chunk_last = d;
+        }
+        return;
+      }
+      default:
+        throw Refused{"data layout class " + num(cls) + " (virtual datasets are not used by ppm)"};
+    }
+  }
+
+  void pipeline(Cursor& c) const {
+    const auto version = c.u(1);
+    const auto nfilters = c.u(1);
+    if (version != 1 && version != 2) throw Refused{"filter pipeline version " + num(version)};
+    if (nfilters > 32) throw Refused{"filter pipeline of " + num(nfilters) + " filters"};
+    if (version == 1) c.skip(6);
+    for (std::uint64_t k = 0; k < nfilters; ++k) {
+      const auto id = c.u(2);
+      const std::uint64_t name_len = (version == 1 || id >= 256) ? c.u(2) : 0;
+      c.u(2);  // flags
+      const auto nvalues = c.u(2);
+      if (id < 1 || id > 3) {
+        throw Refused{"filter " + num(id) + " (ppm files use deflate, shuffle and fletcher32)"};
+      }
+      if (name_len > 0) {
+        c.need(static_cast<std::size_t>(name_len));
+        if (std::memchr(c.here(), 0, static_cast<std::size_t>(name_len)) == nullptr) {
+          throw Refused{"filter name without its NUL"};
+        }
+        c.skip(static_cast<std::size_t>(version == 1 ? (name_len + 7) / 8 * 8 : name_len));
+      }
+      c.skip(static_cast<std::size_t>(4 * nvalues));
+      if (version == 1 && nvalues % 2 == 1) c.skip(4);
+    }
+  }
+
+  void attribute(Cursor& c) {
+    const auto version = c.u(1);
+    if (version < 1 || version > 3) throw Refused{"attribute message version " + num(version)};
+    const auto flags = c.u(1);
+    if (version > 1 && flags != 0) throw Refused{"attribute with a shared datatype or dataspace"};
+    const auto name_len = c.u(2), type_len = c.u(2), space_len = c.u(2);
+    if (version == 3 && c.u(1) > 1) throw Refused{"attribute name character set"};
+    const auto pad = [&](std::uint64_t len) { return version == 1 ? (len + 7) / 8 * 8 : len; };
+    // The name: libhdf5 strdup's it, so its NUL must be inside the message.
+    if (name_len < 2) throw Refused{"attribute with an empty name"};
+    c.need(static_cast<std::size_t>(pad(name_len)));
+    const char* name = reinterpret_cast<const char*>(c.here());
+    if (name[name_len - 1] != '\0' || std::memchr(name, 0, name_len - 1) != nullptr) {
+      throw Refused{"attribute name not NUL-terminated at its length"};
+    }
+    const std::string aname(name, name_len - 1);
+    c.skip(static_cast<std::size_t>(pad(name_len)));
+    try {
+      c.need(static_cast<std::size_t>(pad(type_len)));
+      Cursor tc(c.here(), static_cast<std::size_t>(type_len), "attribute datatype");
+      const Type t = datatype(tc, 0);
+      c.skip(static_cast<std::size_t>(pad(type_len)));
+      c.need(static_cast<std::size_t>(pad(space_len)));
+      Cursor sc(c.here(), static_cast<std::size_t>(space_len), "attribute dataspace");
+      const auto [elements, rank, slen] = dataspace(sc);
+      c.skip(static_cast<std::size_t>(pad(space_len)));
+      // The data: nelem x size bytes that libhdf5 allocates and copies from the message.
+      if (elements > c.left() / std::max<std::uint64_t>(t.size, 1)) {
+        throw Refused{"data of " + num(elements) + " x " + num(t.size) + " bytes in a message of " +
+                      num(c.left())};
+      }
+      if (t.cls != 9) return;
+      for (std::uint64_t k = 0; k < elements; ++k) {
+        const auto len = c.u(4), addr = c.u(8), index = c.u(4);
+        if (addr != 0) heap_object(addr, index, len);
+      }
+    } catch (const Refused& r) {
+      throw Refused{"attribute '" + aname + "': " + r.what};
+    }
+  }
+
+  /// A variable-length string element: object `index` of the global heap collection at
+  /// `addr` must exist and hold exactly `len` bytes (libhdf5 copies the object's size into
+  /// a buffer of the element's length).
+  void heap_object(std::uint64_t addr, std::uint64_t index, std::uint64_t len) {
+    auto it = heaps_.find(addr);
+    if (it == heaps_.end()) it = heaps_.emplace(addr, collection(addr)).first;
+    const auto obj = it->second.find(index);
+    if (index == 0 || obj == it->second.end()) {
+      throw Refused{"string refers to object " + num(index) + " missing from global heap " +
+                    num(addr)};
+    }
+    if (obj->second != len) {
+      throw Refused{"string of " + num(len) + " bytes refers to a heap object of " +
+                    num(obj->second)};
+    }
+  }
+
+  /// Parses a global heap collection ("GCOL") as libhdf5 1.10.8's H5HG__cache_heap_deserialize
+  /// does, and requires its objects to tile it exactly: index -> object size.
+  std::map<std::uint64_t, std::uint64_t> collection(std::uint64_t addr) const {
+    const auto head = read(addr, 16, "global heap");
+    Cursor h(head.data(), head.size(), "global heap");
+    if (std::memcmp(head.data(), "GCOL", 4) != 0) throw Refused{"no global heap at " + num(addr)};
+    h.skip(4);
+    if (h.u(1) != 1) throw Refused{"global heap " + num(addr) + ": version is not 1"};
+    h.skip(3);
+    const auto size = h.u(8);
+    if (size < 16) throw Refused{"global heap " + num(addr) + " of " + num(size) + " bytes"};
+    const auto heap = read(addr, size, "global heap");
+    std::map<std::uint64_t, std::uint64_t> objects;
+    Cursor c(heap.data(), heap.size(), "global heap");
+    c.skip(16);
+    while (c.left() > 0) {
+      if (c.left() < 16) break;  // too small for an object header: free space
+      const auto index = c.u(2);
+      c.skip(6);  // reference count, reserved
+      const auto osize = c.u(8);
+      if (index == 0) {  // free space: its size counts its own header
+        if (osize < 16 || osize - 16 > c.left()) {
+          throw Refused{"global heap " + num(addr) + ": free space of " + num(osize) +
+                        " bytes does not tile the collection"};
+        }
+        c.skip(static_cast<std::size_t>(osize - 16));
+        continue;
+      }
+      const std::uint64_t padded = (osize + 7) / 8 * 8;
+      if (osize > c.left() || padded > c.left()) {
+        throw Refused{"global heap " + num(addr) + ": object " + num(index) + " of " + num(osize) +
+                      " bytes overruns the collection"};
+      }
+      if (!objects.emplace(index, osize).second) {
+        throw Refused{"global heap " + num(addr) + ": object " + num(index) + " twice"};
+      }
+      c.skip(static_cast<std::size_t>(padded));
+    }
+    return objects;
+  }
+
+  void finish_dataset(const Object& o) const {
+    if (!o.has_layout && !o.has_type && !o.has_space) return;
+    if (!(o.has_layout && o.has_type && o.has_space)) {
+      throw Refused{"dataset header without its datatype, dataspace or layout"};
+    }
+    const std::uint64_t bytes = o.elements * o.type.size;  // < 2^60 x 2^24 checked below
+    if (o.elements > (std::uint64_t{1} << 60) / std::max<std::uint64_t>(o.type.size, 1)) {
+      throw Refused{"dataset too large"};
+    }
+    if (o.fill_size != 0 && o.fill_size != o.type.size) {
+      throw Refused{"fill value of " + num(o.fill_size) + " bytes for elements of " +
+                    num(o.type.size)};
+    }
+    if (o.layout == 0 && o.layout_size != bytes) {
+      throw Refused{"compact dataset of " + num(o.layout_size) + " bytes for " + num(bytes)};
+    }
+    if (o.layout == 1 && o.layout_addr != kUndef) {
+      if (o.layout_size != bytes) {
+        throw Refused{"contiguous dataset of " + num(o.layout_size) + " bytes for " + num(bytes)};
+      }
+      if (o.layout_addr >= limit_ || bytes > limit_ - o.layout_addr) {
+        throw Refused{"dataset data beyond the end of the file"};
+      }
+    }
+    if (o.layout == 2 && (o.chunk_rank != o.rank || o.chunk_last != o.type.size)) {
+      throw Refused{"chunked layout does not match the dataspace and datatype"};
+    }
+  }
+
+  int fd_ = -1;
+  std::uint64_t size_ = 0;   ///< bytes in the file
+  std::uint64_t base_ = 0;   ///< where the superblock is (user block before it)
+  std::uint64_t limit_ = 0;  ///< end of the file, relative to base_ (the superblock's EOF)
+  std::uint64_t root_ = kUndef;
+  std::uint64_t leaf_k_ = 4, internal_k_ = 16;  ///< group B-tree ranks (superblock v0/1)
+  std::set<std::uint64_t> headers_ok_;
+  std::set<std::uint64_t> tables_ok_;
+  std::map<std::uint64_t, std::map<std::uint64_t, std::uint64_t>> heaps_;
+};
+
 // ====================================================================== File
 
 File::File(std::string path, Mode mode) : path_(std::move(path)) {
@@ -250,6 +1058,15 @@ File::File(std::string path, Mode mode) : path_(std::move(path)) {
     take_hdf5_error();
     fail("/", "not an HDF5 file (no HDF5 signature in its " + std::to_string(size) + " bytes)");
   }
+  if (mode == Mode::read) {
+    // The superblock and the root group's header, before libhdf5 decodes them.
+    try {
+      screen_ = std::make_unique<Screen>(path_);
+      screen_->header(screen_->root());
+    } catch (const Screen::Refused& r) {
+      fail("/", "cannot open HDF5 file (damaged or truncated?): " + r.what);
+    }
+  }
   id_ = H5Fopen(path_.c_str(), mode == Mode::read ? H5F_ACC_RDONLY : H5F_ACC_RDWR, fapl.get());
   if (id_ < 0) fail("/", with_detail("cannot open HDF5 file (damaged or truncated?)"));
 }
@@ -262,15 +1079,40 @@ File::~File() {
 }
 
 File::File(File&& other) noexcept
-    : path_(std::move(other.path_)), id_(std::exchange(other.id_, -1)) {}
+    : path_(std::move(other.path_)),
+      id_(std::exchange(other.id_, -1)),
+      screen_(std::move(other.screen_)) {}
 
 File& File::operator=(File&& other) noexcept {
   if (this != &other) {
     if (id_ >= 0) H5Fclose(id_);
     path_ = std::move(other.path_);
     id_ = std::exchange(other.id_, -1);
+    screen_ = std::move(other.screen_);
   }
   return *this;
+}
+
+void File::screen_object(const std::string& path) const {
+  if (!screen_) return;
+  if (path.empty() || path == "/") return;  // screened when the file was opened
+    // The link's target address, without libhdf5 opening the object it names.
+#if H5_VERSION_GE(1, 12, 0)
+  H5L_info1_t link;
+  const herr_t got = H5Lget_info1(id_, path.c_str(), &link, H5P_DEFAULT);
+#else
+  H5L_info_t link;
+  const herr_t got = H5Lget_info(id_, path.c_str(), &link, H5P_DEFAULT);
+#endif
+  if (got < 0) fail(path, with_detail("cannot read the link"));
+  if (link.type != H5L_TYPE_HARD) {
+    fail(path, "is a soft or external link (ppm files use only hard links)");
+  }
+  try {
+    screen_->header(link.u.address);
+  } catch (const Screen::Refused& r) {
+    fail(path, "damaged or unsupported HDF5 object: " + r.what);
+  }
 }
 
 void File::fail(const std::string& object, const std::string& message) const {
@@ -303,6 +1145,9 @@ bool File::exists(const std::string& path) const {
       take_hdf5_error();
       return false;
     }
+    // Every object on the way is screened before libhdf5 opens it (a damaged one
+    // throws); the last one too, since the caller is about to open it.
+    screen_object(prefix);
     if (pos != std::string::npos && !is_group(prefix)) return false;
   }
   return true;
@@ -326,6 +1171,7 @@ bool File::is_group(const std::string& path) const {
     take_hdf5_error();
     return false;
   }
+  screen_object(path);
   return object_kind(id_, path) == H5I_GROUP;
 }
 

@@ -3,11 +3,19 @@
 // include <hdf5.h>. The library's automatic error printing is switched off; every failing
 // call throws ppm::InputError whose diagnostic names the file (Diagnostic::file), the
 // object path (Diagnostic::key) and what went wrong, with HDF5's innermost reason where
-// it gives one. Not thread-safe (the Debian HDF5 build is serial): use one File per thread
-// at most and never share one.
+// it gives one. A file opened for reading is screened first (class Screen in the .cpp):
+// every HDF5 structure that libhdf5 would decode for one of our reads (superblock, the
+// object header of every path before it is opened, attribute messages, datatypes,
+// dataspaces, layouts, filter pipelines, the global heap objects of variable-length
+// strings) is checked on the raw bytes against the subset of the format ppm's files use,
+// and anything else is an InputError; libhdf5 1.10.8 overflows buffers, hangs or makes
+// absurd allocations on some damaged structures it does not validate itself
+// (tests/fuzz/README.md). Not thread-safe (the Debian HDF5 build is serial): use one File per
+// thread at most and never share one.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -15,6 +23,8 @@
 #include "core/types.hpp"
 
 namespace ppm::io::h5 {
+
+class Screen;  // raw-byte checks of a file opened for reading (hdf5_file.cpp)
 
 /// The element types ppm's files use. On disk they are little-endian IEEE float64 and
 /// two's-complement int64/int32/uint8; any byte order is accepted on read.
@@ -145,8 +155,14 @@ class File {
   [[noreturn]] void fail(const std::string& object, const std::string& message) const;
 
  private:
+  /// Mode::read: checks the object header at `path` (a hard link that exists) before
+  /// libhdf5 opens it; throws InputError{path} when it is damaged or of a kind ppm's files
+  /// never use. No-op in the write modes.
+  void screen_object(const std::string& path) const;
+
   std::string path_;
-  std::int64_t id_ = -1;  ///< hid_t (int64_t in HDF5 >= 1.10, checked in the .cpp)
+  std::int64_t id_ = -1;            ///< hid_t (int64_t in HDF5 >= 1.10, checked in the .cpp)
+  std::unique_ptr<Screen> screen_;  ///< Mode::read only
 };
 
 /// Joins an HDF5 base path and a relative name: join("/", "points/x") = "/points/x",

@@ -13,9 +13,10 @@ endif()
 option(PPM_BUILD_FUZZERS "Build the libFuzzer targets in this tree (needs Clang)"
        ${_ppm_fuzz_default})
 set(PPM_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzzer runs in its ctest test")
-# The HDF5 readers' fuzzers only replay their corpus in ctest: fresh inputs keep finding
-# defects inside Debian's libhdf5 1.10.8 (README.md), which would make CI flaky. They fuzz
-# for real in tests/bench/fuzz_long.sh.
+# The HDF5 readers' fuzzers only replay their corpus (and tests/fuzz/regressions) in ctest:
+# the readers' screen keeps libhdf5 1.10.8 off the code paths it crashes on (README.md), but
+# a path the screen does not cover yet should show up in the strict benchmark run
+# tests/bench/fuzz_long.sh rather than as a flaky CI failure.
 set(PPM_FUZZ_HDF5_SECONDS 0 CACHE STRING "Seconds the HDF5 fuzzers run in ctest (0: replay)")
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/fuzzers.cmake)

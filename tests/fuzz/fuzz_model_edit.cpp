@@ -9,11 +9,11 @@
 //   op % 4 == 1: xor the byte at offset with (value | 1)
 //   op % 4 == 2: truncate the file to offset bytes
 //   op % 4 == 3: write 8 bytes (little-endian) of a boundary value (kWords[value % n])
-// At most 64 records; trailing bytes are ignored. Contract: as fuzz_model.
-// Edits never land inside a global heap collection (signature "GCOL", where HDF5 keeps
-// variable-length strings): libhdf5 1.10.8 does not validate those and hangs or
-// overflows a buffer on damaged ones (reproducers in tests/fuzz/known_hangs/), which no
-// check in ppm can prevent; everything else in the file is fair game.
+// At most 64 records; trailing bytes are ignored. Contract: as fuzz_model. Every byte
+// of the file is fair game, the global heap collections ("GCOL", where HDF5 keeps the
+// variable-length strings) included: libhdf5 1.10.8 hangs or overflows buffers on some
+// damaged structures, and the readers' screen (io/hdf5_file.cpp, class Screen) must
+// refuse those before libhdf5 decodes them (tests/fuzz/README.md).
 #include <algorithm>
 #include <bit>
 #include <cstddef>
@@ -36,27 +36,6 @@ namespace {
 using Bytes = std::vector<std::uint8_t>;
 
 Bytes g_model, g_results;
-
-/// Byte ranges [begin, end) of the global heap collections of a file.
-using Ranges = std::vector<std::pair<std::size_t, std::size_t>>;
-Ranges g_model_heaps, g_results_heaps;
-
-Ranges global_heaps(const Bytes& f) {
-  Ranges out;
-  for (std::size_t k = 0; k + 16 <= f.size(); ++k) {
-    if (std::memcmp(f.data() + k, "GCOL", 4) != 0) continue;
-    std::uint64_t size = 0;
-    std::memcpy(&size, f.data() + k + 8, 8);  // collection size, little-endian
-    out.emplace_back(k, k + static_cast<std::size_t>(std::min<std::uint64_t>(size, f.size() - k)));
-  }
-  return out;
-}
-
-bool in_heap(const Ranges& heaps, std::size_t begin, std::size_t end) {
-  for (const auto& [a, b] : heaps)
-    if (begin < b && end > a) return true;
-  return false;
-}
 
 /// Boundary values for lengths, dimensions, offsets and reals.
 const std::uint64_t kWords[] = {
@@ -115,7 +94,7 @@ Bytes make_results(const ppm::io::Model& model) {
   return ppm::fuzz::read_bytes(path);
 }
 
-Bytes apply(const Bytes& base, const Ranges& heaps, const std::uint8_t* data, std::size_t size) {
+Bytes apply(const Bytes& base, const std::uint8_t* data, std::size_t size) {
   Bytes f = base;
   int records = 0;
   for (std::size_t k = 1; k + 6 <= size && records < 64; k += 6, ++records) {
@@ -125,7 +104,6 @@ Bytes apply(const Bytes& base, const Ranges& heaps, const std::uint8_t* data, st
     std::memcpy(&off32, data + k + 1, 4);  // little-endian host (x86-64)
     const std::size_t off = off32 % f.size();
     const std::uint8_t value = data[k + 5];
-    if (op != 2 && in_heap(heaps, off, off + (op == 3 ? 8 : 1))) continue;
     switch (op) {
       case 0:
         f[off] = value;
@@ -153,8 +131,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   g_model = ppm::fuzz::read_bytes(golden);
   try {
     g_results = make_results(ppm::io::read_model(golden));
-    g_model_heaps = global_heaps(g_model);
-    g_results_heaps = global_heaps(g_results);
   } catch (const std::exception& e) {
     ppm::fuzz::violated(std::string("cannot build the base results file: ") + e.what());
   }
@@ -164,8 +140,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const std::string path = ppm::fuzz::scratch_path("edited.h5");
   const bool results = size > 0 && (data[0] & 1);
-  const Bytes f =
-      apply(results ? g_results : g_model, results ? g_results_heaps : g_model_heaps, data, size);
+  const Bytes f = apply(results ? g_results : g_model, data, size);
   ppm::fuzz::write_bytes(path, f.data(), f.size());
   ppm::fuzz::read_as_model_and_results(path);
   return 0;

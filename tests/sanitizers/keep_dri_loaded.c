@@ -4,7 +4,9 @@
  * looks at them the driver is unmapped, so its report names "<unknown module>" and no
  * suppression can match the library. This dlclose() keeps Mesa's DRI drivers mapped (the
  * process is about to exit anyway) so that lsan.supp can name swrast_dri.so; every other
- * handle goes to the real dlclose(). Nothing else changes. */
+ * handle goes to the real dlclose(). Open MPI does the same with its MCA components
+ * (.../openmpi/lib/openmpi3/mca_*.so, unloaded in MPI_Finalize): they are kept mapped too,
+ * so that its leaks at finalize name their library (tests/parallel). Nothing else changes. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <link.h>
@@ -16,8 +18,9 @@ int dlclose(void* handle) {
   static int (*real_dlclose)(void*) = NULL;
   struct link_map* map = NULL;
   if (handle != NULL && dlinfo(handle, RTLD_DI_LINKMAP, &map) == 0 && map != NULL &&
-      map->l_name != NULL && strstr(map->l_name, "/dri/") != NULL &&
-      strstr(map->l_name, "_dri.so") != NULL)
+      map->l_name != NULL &&
+      ((strstr(map->l_name, "/dri/") != NULL && strstr(map->l_name, "_dri.so") != NULL) ||
+       strstr(map->l_name, "/openmpi/") != NULL))
     return 0;
   if (real_dlclose == NULL) real_dlclose = (int (*)(void*))dlsym(RTLD_NEXT, "dlclose");
   return real_dlclose(handle);
