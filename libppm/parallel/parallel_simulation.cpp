@@ -288,6 +288,7 @@ struct ParallelSimulation::Impl {
   std::vector<double> p, pdot, eps_v, vdot, source, source_n, p_new, vdot_new, flow_r, ghost_mask;
   std::vector<DofCondition> pressure_bc, flux_bc;
   double rho_w = 1000.0, mass_error = 0.0, volume_total = 0.0;
+  std::vector<double> sat_mass, phi_mass;  // scratch of update_mass()
   int flow_iterations = 0, flow_factorizations = 0, flow_linear_iterations = 0;
 
   // Coupled flow-deformation (undrained or drained split, simulation.cpp's begin_flow_step
@@ -695,7 +696,10 @@ struct ParallelSimulation::Impl {
   void update_mass() {
     if (!fluid || rigid) return;
     const Index nl = lm.points.size();
-    std::vector<double> sat(nl), phi(nl);
+    std::vector<double>& sat = sat_mass;
+    std::vector<double>& phi = phi_mass;
+    sat.resize(nl);
+    phi.resize(nl);
     flow->saturation(p, sat);
     flow->porosity(eps_v, phi);
     bool changed = false;
