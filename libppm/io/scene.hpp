@@ -168,7 +168,7 @@ struct PhysicsSpec {
   SplitScheme split = SplitScheme::undrained;
   FractureRetentionRule fracture_retention = FractureRetentionRule::capillary;
   FracturePredictor fracture_predictor = FracturePredictor::implicit;
-  FractureForce fracture_force = FractureForce::paper;
+  FractureForce fracture_force = FractureForce::crossing;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

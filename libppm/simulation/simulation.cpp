@@ -899,6 +899,7 @@ struct Simulation::Impl {
     double scale = 0.0;
     for (Index i = 0; i < n_points; ++i) scale += model.points.volume[i];
     no.atol = 1e-14 * scale;  // m^3 of water per step: far below any physical imbalance
+    no.roundoff_rtol = 1e-3;
     flow_newton->set_options(no);
     const auto nr =
         flow_newton->solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
@@ -914,6 +915,8 @@ struct Simulation::Impl {
              << ff->fracture_points()[nr.worst_dof - n_points];
         else if (nr.worst_dof >= 0)
           os << "; worst residual at point " << nr.worst_dof;
+        os << "; residual history:";
+        for (double rr : nr.residuals) os << " " << rr;
         *why = os.str();
       }
       return false;
@@ -1155,12 +1158,34 @@ struct Simulation::Impl {
       }
     };
     Index new_total = 0;
+    const std::vector<double> x_start = fracture_undrained ? x : std::vector<double>{};
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(*system, x);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
       rep.residual = nr.final_residual;
+      if (!nr.converged && pass == 0 && fracture_undrained && !fracture_load_frozen &&
+          !pf.empty()) {
+        // The implicit fracture load S_f(p~, a) p~ of a capillary fracture has a peak
+        // suction in the aperture (the fracture desaturates as it opens at fixed water):
+        // past it the crack snaps open and the quasi-static Newton stagnates at a local
+        // minimum of |R| whatever dt. Retry this step once with the load frozen at the
+        // explicit predictor (74) (the paper's scheme); the flow stage then balances the
+        // water at the new aperture and the next step is implicit again.
+        const Index nf = static_cast<Index>(pf.size());
+        const auto& fp = ff->fracture_points();
+        for (Index f = 0; f < nf; ++f)
+          pf_tilde[f] = fracture_value(fp[f], t1, physics::fracture_predictor(pf[f], pfdot[f], dt));
+        set_fracture_load();
+        std::fill(fdq.begin(), fdq.end(), 0.0);
+        fracture_load_frozen = true;
+        rep.explicit_fracture_load = true;
+        system->bump_version();
+        x = x_start;
+        --pass;
+        continue;
+      }
       if (!nr.converged) {
         if (why) {
           std::ostringstream os;
@@ -1913,6 +1938,14 @@ RunSummary Simulation::run(const RunOptions& options) {
     rep.cutbacks = level;
     rep.degenerate_points = degenerate_count();
     if (rep.degenerate_points > degenerate_reported) warn_degenerate(rep.degenerate_points);
+    if (rep.explicit_fracture_load) {
+      ++summary.explicit_fracture_steps;
+      std::ostringstream os;
+      os << "t = " << s.t << " s: the implicit fracture predictor's mechanical Newton stagnated"
+         << " (a crack passing its capillary peak suction snaps open); the step was solved with"
+         << " the fracture load of the explicit predictor (74)";
+      obs.on_warning(os.str());
+    }
     degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) {

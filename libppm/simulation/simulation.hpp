@@ -36,6 +36,9 @@ struct StepReport {
   /// Points whose shape tensor is degenerate after this step (too few unbroken or
   /// non-coplanar bonds): bond-based springs replace their correspondence part (design §6.1).
   Index degenerate_points = 0;
+  /// The implicit fracture predictor's Newton stagnated and the step was solved with the
+  /// fracture load frozen at the explicit predictor (74) (physics.fracture_predictor).
+  bool explicit_fracture_load = false;
   double residual = 0.0;
   double wall_seconds = 0.0;
 };
@@ -73,6 +76,8 @@ struct RunSummary {
   double end_time = 0.0;
   Index broken_bonds = 0;
   int cutbacks = 0;
+  /// Steps solved with the explicit fracture load after the implicit predictor stagnated.
+  int explicit_fracture_steps = 0;
   long newton_iterations = 0;
   long factorizations = 0;
   long linear_iterations = 0;

@@ -1,5 +1,8 @@
 #include "solver/newton.hpp"
 
+#include <iomanip>
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -116,10 +119,23 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
       report.converged = true;
       break;
     }
+    // Round-off floor: reduced by roundoff_rtol already and the last two full steps
+    // gained less than 10 % each (exact Newton near a root gains orders per step).
+    const std::size_t nres = report.residuals.size();
+    if (options_.roundoff_rtol > 0.0 && nres >= 3 &&
+        norm <= options_.roundoff_rtol * report.initial_residual &&
+        report.residuals[nres - 1] > 0.9 * report.residuals[nres - 2] &&
+        report.residuals[nres - 2] > 0.9 * report.residuals[nres - 3]) {
+      report.converged = true;
+      report.roundoff = true;
+      break;
+    }
     if (k >= options_.max_iterations) {
-      report.failure = "no convergence in " + std::to_string(options_.max_iterations) +
-                       " iterations (|R| = " + std::to_string(norm) +
-                       ", |R0| = " + std::to_string(report.initial_residual) + ")";
+      std::ostringstream os;
+      os << std::setprecision(6) << "no convergence in " << options_.max_iterations
+         << " iterations (|R| = " << norm << ", |R0| = " << report.initial_residual << ", target "
+         << target << ")";
+      report.failure = os.str();
       report.worst_dof = worst_entry(r_, constrained);
       break;
     }

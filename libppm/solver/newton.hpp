@@ -67,6 +67,10 @@ struct NewtonOptions {
   /// factorizations; 0 = what one factorization is
   /// worth, from the solver's flop counts (newton.cpp, krylov_budget()).
   int krylov_budget = 0;
+  /// Accept a residual stuck at round-off: |R_k| <= roundoff_rtol |R_0| and each of the
+  /// last two iterations reduced |R| by less than 10 % (0 = off; the flow stage uses it,
+  /// whose fracture rows can floor above rtol |R_0| when |R_0| itself is tiny).
+  double roundoff_rtol = 0.0;
 };
 
 struct NewtonReport {
@@ -78,6 +82,7 @@ struct NewtonReport {
   int regularized = 0;        ///< factorizations that needed a diagonal shift (null space)
   double initial_residual = 0.0;
   double final_residual = 0.0;
+  bool roundoff = false;          ///< converged by NewtonOptions::roundoff_rtol
   std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first
   std::string failure;            ///< why it failed (empty when converged)
   Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure

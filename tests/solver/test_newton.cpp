@@ -32,6 +32,9 @@ class Chain final : public NonlinearSystem {
       const double left = i > 0 ? x[i - 1] : 0.0, right = i + 1 < n_ ? x[i + 1] : 0.0;
       r[i] = k_ * (2 * x[i] - left - right) + c_ * x[i] * x[i] * x[i] - f_;
       if (poison_ && i == 3) r[i] = std::numeric_limits<double>::quiet_NaN();
+      // A floor (round-off stand-in): noise_ times a function of x that no Newton step
+      // can follow (it changes sign over 1e-12 of x).
+      if (noise_ != 0.0) r[i] += noise_ * std::sin(1e12 * x[i] + static_cast<double>(i));
     }
   }
   void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
@@ -48,6 +51,7 @@ class Chain final : public NonlinearSystem {
   std::uint64_t version = 1;
   int residual_calls = 0;
   bool poison_ = false;
+  double noise_ = 0.0;
   std::vector<std::uint8_t> constrained_;
   double f_;
 
@@ -278,6 +282,38 @@ TEST(Newton, ReportsNonConvergenceAfterMaxIterations) {
   EXPECT_FALSE(rep.converged);
   EXPECT_EQ(rep.iterations, 2);
   EXPECT_NE(rep.failure.find("no convergence"), std::string::npos);
+}
+
+TEST(Newton, RoundoffFloorIsAcceptedOnlyWhenAskedAndOnlyAfterTheReduction) {
+  // R0 ~ 100 (f = 100 per dof); a floor of 1e-7 per dof sits above rtol |R0| = 1e-12.
+  Chain exact(10, 1.0, 50.0, 100.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-14;
+  o.max_iterations = 40;
+  std::vector<double> x_exact(10, 0.0);
+  ASSERT_TRUE(Newton(o, *lin).solve(exact, x_exact).converged);
+
+  Chain noisy(10, 1.0, 50.0, 100.0);
+  noisy.noise_ = 1e-7;
+  std::vector<double> x(10, 0.0);
+  auto rep = Newton(o, *lin).solve(noisy, x);
+  EXPECT_FALSE(rep.converged);  // off by default: the floor is a failure
+
+  o.roundoff_rtol = 1e-3;
+  x.assign(10, 0.0);
+  rep = Newton(o, *lin).solve(noisy, x);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_TRUE(rep.roundoff);
+  EXPECT_LE(rep.final_residual, 1e-3 * rep.initial_residual);
+  for (int i = 0; i < 10; ++i) EXPECT_NEAR(x[i], x_exact[i], 1e-6 * std::abs(x_exact[i]));
+
+  // A floor above roundoff_rtol |R0| is still a failure.
+  noisy.noise_ = 1.0;
+  o.roundoff_rtol = 1e-3;
+  x.assign(10, 0.0);
+  rep = Newton(o, *lin).solve(noisy, x);
+  EXPECT_FALSE(rep.converged);
 }
 
 }  // namespace
