@@ -271,7 +271,11 @@ bool DistributedLinearSolver::factorize(const linalg::CsrMatrix& a) {
   petsc_check(KSPGetPC(ksp_, &pc), "KSPGetPC");
   PCFailedReason reason = PC_NOERROR;
   petsc_check(PCGetFailedReasonRank(pc, &reason), "PCGetFailedReasonRank");
-  return max_all(reason != PC_NOERROR ? 1.0 : 0.0) == 0.0;
+  const bool ok = max_all(reason != PC_NOERROR ? 1.0 : 0.0) == 0.0;
+  // A failed factorization must not be kept: MUMPS would be asked to solve with it
+  // (INFOG(1) = -3) when the retry's set-up skips the refactorization.
+  if (!ok) petsc_check(PCReset(pc), "PCReset");
+  return ok;
 }
 
 void DistributedLinearSolver::solve(std::span<const double> b, std::span<double> x) {

@@ -16,6 +16,7 @@
 #include "parallel/distributed.hpp"
 #include "parallel/partition.hpp"
 #include "physics/flow.hpp"
+#include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
 
 namespace ppm::parallel {
@@ -133,7 +134,6 @@ void check_supported(const io::Scene& s, bool restart) {
       s.physics.split == io::SplitScheme::fixed_stress)
     throw unsupported(s, "physics.split",
                       "the fixed_stress split (use undrained, the default, or drained)");
-  if (s.physics.fracture_flow) throw unsupported(s, "physics.fracture_flow", "fracture flow");
   if (s.solver.linear == io::LinearSolverChoice::pcg_bond)
     throw unsupported(s, "solver.linear", "pcg_bond (use cg: CG with GAMG)");
   if (s.output.checkpoint_every > 0)
@@ -214,7 +214,9 @@ class LocalMechanicalSystem final : public DistributedSystem {
   bool water_nonlinear_ = false;
 };
 
-/// The flow stage on the sub-model (rigid skeleton): R(p) of physics::Flow.
+/// The flow stage on the sub-model: R(p) of physics::Flow, or with fracture flow R([p; p_f])
+/// of physics::FractureFlow (simulation.cpp's FlowSystem): local unknowns [p (local points);
+/// p_f (local fracture unknowns, in the global order)].
 class LocalFlowSystem final : public DistributedSystem {
  public:
   LocalFlowSystem(physics::Flow& flow, bool depends_on_x) : flow_(flow), depends_(depends_on_x) {
@@ -222,14 +224,25 @@ class LocalFlowSystem final : public DistributedSystem {
     constrained_.assign(flow.num_dofs(), 0);
   }
   void residual(std::span<const double> p, std::span<double> r) override {
-    flow_.residual(p, step_, r);
+    if (ff_)
+      ff_->residual(flow_, p, step_, fstep_, r);
+    else
+      flow_.residual(p, step_, r);
   }
   void jacobian(std::span<const double> p, linalg::CsrMatrix& a) override {
-    flow_.tangent(p, step_, a);
+    if (ff_)
+      ff_->tangent(flow_, p, step_, fstep_, a);
+    else
+      flow_.tangent(p, step_, a);
   }
-  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  const linalg::CsrMatrix& pattern() const override {
+    return ff_ ? ff_->tangent_pattern(flow_) : pattern_;
+  }
   std::uint64_t jacobian_version() const override { return version_; }
-  bool jacobian_depends_on_x() const override { return depends_; }
+  /// With fracture flow the tangent moves with the apertures of every step: refactorize.
+  bool jacobian_depends_on_x() const override { return depends_ || ff_ != nullptr; }
+  void set_fracture(physics::FractureFlow* ff) { ff_ = ff; }
+  void set_fracture_step(const physics::FractureStep& fs) { fstep_ = fs; }
   std::span<const std::uint8_t> constrained() const override { return constrained_; }
   double dirichlet_diagonal() const override { return diag_; }
   void set_step(const physics::FlowStep& step) {
@@ -241,6 +254,8 @@ class LocalFlowSystem final : public DistributedSystem {
 
  private:
   physics::Flow& flow_;
+  physics::FractureFlow* ff_ = nullptr;
+  physics::FractureStep fstep_{};
   bool depends_;
   linalg::CsrMatrix pattern_;
   std::vector<std::uint8_t> constrained_;
@@ -297,6 +312,31 @@ struct ParallelSimulation::Impl {
   io::SplitScheme split = io::SplitScheme::undrained;
   std::vector<double> trf_n, base, slope, p_tilde, sp, dsp, deps, deps_flow, fbuf;
   std::function<physics::WaterLoad(std::span<const double>)> water_fn;
+  std::vector<std::uint8_t> flow_cons_bulk;  // Dirichlet pressure points [local points]
+  LinearConfig flow_lc;                      // the flow stage's linear solver
+
+  // Fracture flow (simulation.cpp's fracture members on the sub-model). The fracture set is
+  // global and ordered as the serial one (fglobal: global point of each fracture unknown,
+  // the same on every rank); the local FractureFlow holds its local members in that order
+  // (funknown_global: global unknown of each local one). Per-unknown arrays are local and
+  // refreshed from the owners (halo_f) where a ghost's own value would be truncated.
+  std::unique_ptr<physics::FractureFlow> ff;
+  std::vector<Index> fglobal, fglobal_start, funknown_global;
+  std::vector<std::uint8_t> fglobal_flag;  // [N] 1: fracture point
+  std::unique_ptr<DofMap> map_f, map_x;    // fracture unknowns; flow unknowns [p; p_f]
+  std::unique_ptr<Halo> halo_f, halo_x;
+  std::unique_ptr<DistributedLinearSolver> x_linear;
+  std::unique_ptr<DistributedNewton> x_newton;
+  long fracture_bytes = 0;                                // fracture-point lists received
+  std::vector<double> pf, pfdot, af;                      // state at t_n [local P_f]
+  double fracture_mass_n = 0.0, fracture_mass_new = 0.0;  // global [kg]
+  std::vector<double> pf_tilde, fsp, fpf_fixed, af_trial, fdq, fagrad, finflow;
+  std::vector<std::uint8_t> gforce, fcreated;
+  bool fracture_undrained = false, fracture_load_frozen = false;
+  std::vector<physics::FractureFlow::FractureBalance> fbalance;
+  std::vector<double> fx, fx_r, pf_new, pf_n_step, af_n_step, af_new, af_raw, fsource;
+  std::vector<DofCondition> fracture_bc, fracture_inj;  // dof = local point
+  std::vector<Index> fbc_of_point, finj_of_point;       // [local points]
 
   double dt_current = 0.0;
   int level = 0, successes_at_level = 0;
@@ -309,6 +349,10 @@ struct ParallelSimulation::Impl {
     dim = s.dimension;
     fluid = s.physics.fluid != io::FluidPhysics::none;
     rigid = s.physics.rigid_skeleton;
+    if (rigid && s.physics.fracture_flow)
+      throw InputError({Diagnostic{s.file, 0, 0, "physics.fracture_flow",
+                                   "fracture flow needs a deforming skeleton (apertures come "
+                                   "from displacements); not with rigid_skeleton"}});
     inertia = s.physics.inertia;
     gravity = s.physics.gravity;
     partition = partition_rcb(m.points, size);
@@ -450,6 +494,7 @@ struct ParallelSimulation::Impl {
       newton = std::make_unique<DistributedNewton>(no, *map_u, *halo_u, *linear);
     }
     if (fluid) setup_flow(threads, fo);
+    if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, fo);
     if (!inertia && !rigid) freeze_isolated_points();
     update_mass();
     evaluate_external(0.0, f_ext_n);
@@ -473,6 +518,13 @@ struct ParallelSimulation::Impl {
                                : split == io::SplitScheme::undrained ? "undrained split"
                                                                      : "drained split") +
                               ", beta3 = " + std::to_string(s.time.beta3) + ")");
+    }
+    if (ff) {
+      std::ostringstream os;
+      os << "fracture flow (phi_cr = " << ff->damage_threshold()
+         << ", h_b = " << ff->band_thickness() << " m)";
+      layout.stages.push_back(os.str());
+      layout.fracture_pressure_unknowns = static_cast<Index>(fglobal.size());
     }
     layout.stages.push_back("distributed over " + std::to_string(size) + " MPI ranks");
   }
@@ -526,6 +578,7 @@ struct ParallelSimulation::Impl {
         if (bc.water_flux) flux_bc.push_back({q, &*bc.water_flux, xq[0], xq[1], z});
       }
     for (const auto& pc : pressure_bc) p[pc.dof] = (*pc.value)(0.0, pc.x, pc.y, pc.z);
+    flow_cons_bulk = cons;
     {
       linalg::CsrMatrix k = flow->tangent_pattern();
       physics::FlowStep fs;
@@ -550,6 +603,7 @@ struct ParallelSimulation::Impl {
     lc.pc = pc_of(s.solver.preconditioner);
     lc.rtol = s.solver.linear_rtol;
     lc.prefix = "flow_";
+    flow_lc = lc;
     flow_linear = std::make_unique<DistributedLinearSolver>(*map_p, flow_system->pattern(), lc);
     solver::NewtonOptions no;
     no.rtol = s.solver.rtol;
@@ -581,9 +635,375 @@ struct ParallelSimulation::Impl {
       physics::WaterLoad w;
       w.saturation_pressure = sp;
       w.d_saturation_pressure_d_volumetric_strain = dsp;
+      if (ff) {
+        if (fracture_undrained && !fracture_load_frozen) undrained_fracture_load(xx);
+        w.fracture_bond = gforce;
+        w.fracture_saturation_pressure = fsp;
+        if (fracture_undrained) {
+          w.d_fracture_saturation_pressure_d_aperture = fdq;
+          w.fracture_aperture_gradient = fagrad;
+        }
+      }
       return w;
     };
     system->set_water(&water_fn, nonlinear);
+  }
+
+  /// simulation.cpp's setup_fracture_flow on the sub-model: the same materials, fracture
+  /// points of the pre-cut bonds from the start (grow_fracture_set) with p_f = p_w and the
+  /// floor aperture, fracture-pressure conditions and injections on the local members of
+  /// their sets.
+  void setup_fracture_flow(int threads, const discretization::FamilyOptions& fo) {
+    const auto& s = scene;
+    const auto& pts = lm.points;
+    physics::FractureFlowOptions opt;
+    opt.horizon = model.horizon;
+    opt.family = fo;
+    opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
+    opt.threads = threads;
+    opt.retention_rule = s.physics.fracture_retention == io::FractureRetentionRule::paper
+                             ? physics::FractureRetention::paper
+                             : physics::FractureRetention::capillary;
+    for (const auto& ms : s.materials)
+      if (ms.fracture && ms.fracture->damage_threshold) {
+        opt.damage_threshold = *ms.fracture->damage_threshold;
+        break;
+      }
+    ff = std::make_unique<physics::FractureFlow>(pts, lm.family, flow_mats, pts.region, opt);
+    flow_system->set_fracture(ff.get());
+    fglobal_flag.assign(model.points.size(), 0);
+    grow_fracture_set();
+    fbc_of_point.assign(nl, -1);
+    finj_of_point.assign(nl, -1);
+    for (const auto& bc : s.boundary_conditions)
+      for (Index g : model.sets.at(bc.set)) {
+        const Index q = lm.local_of_global[g];
+        if (q < 0) continue;
+        const double* xq = pts.coords(q);
+        const double zq = dim == 3 ? xq[2] : 0.0;
+        if (bc.fracture_pressure) {
+          fbc_of_point[q] = static_cast<Index>(fracture_bc.size());
+          fracture_bc.push_back({q, &*bc.fracture_pressure, xq[0], xq[1], zq});
+        }
+        if (bc.fracture_injection) {
+          finj_of_point[q] = static_cast<Index>(fracture_inj.size());
+          fracture_inj.push_back({q, &*bc.fracture_injection, xq[0], xq[1], zq});
+        }
+      }
+    const auto& fp = ff->fracture_points();
+    const Index nf = static_cast<Index>(fp.size());
+    pf.assign(nf, 0.0);
+    pfdot.assign(nf, 0.0);
+    af.assign(nf, ff->flow_aperture(0.0));
+    for (Index f = 0; f < nf; ++f) pf[f] = fracture_value(fp[f], 0.0, p[fp[f]]);
+    ff->set_aperture(af);
+    fracture_mass_n = owned_fracture_mass(pf, af);
+    fsp.assign(nl, 0.0);
+    gforce.assign(nb, 0);
+    fracture_undrained = s.physics.split == io::SplitScheme::undrained &&
+                         s.physics.fracture_predictor == io::FracturePredictor::implicit;
+    if (fracture_undrained) {
+      fdq.assign(nl, 0.0);
+      fagrad.assign(nb * dim, 0.0);
+      system->set_water(&water_fn, true);  // the fracture load is nonlinear in u
+    }
+  }
+
+  /// Fracture water sum over the owned fracture unknowns of rho_w V_i m_f(p_f, a_f) [kg],
+  /// reduced over the ranks (FractureFlow::fracture_water_mass of the serial run).
+  double owned_fracture_mass(std::span<const double> pfv, std::span<const double> a) const {
+    const auto& fp = ff->fracture_points();
+    double mass = 0.0;
+    for (std::size_t f = 0; f < fp.size(); ++f)
+      if (lm.owned[fp[f]])
+        mass += rho_w * ff->fracture_mass_density(static_cast<Index>(f), pfv[f], a[f]) *
+                lm.points.volume[fp[f]];
+    return sum_all(mass);
+  }
+
+  /// Global ids listed by every rank, concatenated in rank order (MPI_Allgatherv).
+  std::vector<long long> allgather_ids(const std::vector<long long>& mine, long& bytes) const {
+    int count = static_cast<int>(mine.size());
+    std::vector<int> counts(size), displs(size, 0);
+    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    const int total = displs[size - 1] + counts[size - 1];
+    std::vector<long long> all(total);
+    MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
+                   MPI_LONG_LONG, PETSC_COMM_WORLD);
+    bytes += 8L * (total - count);
+    return all;
+  }
+
+  /// New fracture points (Algorithm 3, design §6.2) after a bond update (collective): the
+  /// local FractureFlow takes the bond state and updates the damage (38), which is exact on
+  /// the owned points (complete families); each owner lists its owned points with
+  /// phi >= phi_cr that are not yet fracture points, the lists are exchanged (global ids)
+  /// and appended in ascending global index, the serial FractureFlow's order within one
+  /// update. The local set is then replaced by the global one's local members (the set the
+  /// local FractureFlow derived itself is wrong on the outer ghost layer, whose families
+  /// are truncated). Returns the global number of new fracture points.
+  Index grow_fracture_set() {
+    ff->update_bonds(broken);
+    const auto& dmg = ff->damage();
+    const double phi = ff->damage_threshold();
+    std::vector<long long> mine;
+    for (Index l : lm.owned_points) {
+      const Index g = lm.global_point[l];
+      if (!fglobal_flag[g] && dmg[l] >= phi) mine.push_back(static_cast<long long>(g));
+    }
+    auto all = allgather_ids(mine, fracture_bytes);
+    std::sort(all.begin(), all.end());
+    for (const long long g : all) {
+      fglobal.push_back(static_cast<Index>(g));
+      fglobal_flag[g] = 1;
+    }
+    apply_fracture_set(!all.empty() || !map_x);
+    return static_cast<Index>(all.size());
+  }
+
+  /// Gives the local FractureFlow the local members of fglobal in the global order
+  /// (FractureFlow::set_fracture_points: fresh geometry, floor apertures until the next
+  /// set_aperture, as after the serial update_bonds / revert), and with `rebuild` (the
+  /// global set changed; collective) the fracture dof maps and the flow stage's solver.
+  void apply_fracture_set(bool rebuild) {
+    std::vector<Index> local;
+    funknown_global.clear();
+    for (std::size_t k = 0; k < fglobal.size(); ++k) {
+      const Index l = lm.local_of_global[fglobal[k]];
+      if (l < 0) continue;
+      local.push_back(l);
+      funknown_global.push_back(static_cast<Index>(k));
+    }
+    ff->set_fracture_points(local);
+    if (rebuild) build_fracture_maps();
+  }
+
+  /// Dof maps of a fracture set (collective). map_f: the fracture unknowns, owned by the
+  /// owner of their point, PETSc numbering rank by rank in the global order. map_x: the
+  /// flow unknowns [p; p_f], one MATAIJ over both with each rank's owned fracture rows after
+  /// its owned bulk rows; serial_dof is the serial numbering (N + unknown for p_f). A fresh
+  /// KSP and Newton per set, as the serial run makes a fresh Newton per pattern.
+  void build_fracture_maps() {
+    x_newton.reset();
+    x_linear.reset();
+    halo_x.reset();
+    map_x.reset();
+    halo_f.reset();
+    map_f.reset();
+    const Index n_glob = model.points.size();
+    const Index n_frac = static_cast<Index>(fglobal.size());
+    std::vector<Index> count(size, 0), pos(n_frac);
+    for (Index k = 0; k < n_frac; ++k) pos[k] = count[partition.owner[fglobal[k]]]++;
+    std::vector<Index> first_f(size + 1, 0), first_x(size + 1, 0);
+    for (int q = 0; q < size; ++q) {
+      first_f[q + 1] = first_f[q] + count[q];
+      first_x[q + 1] = first_x[q] + (numbering.first[q + 1] - numbering.first[q]) + count[q];
+    }
+    const auto& fp = ff->fracture_points();
+    const Index nfl = static_cast<Index>(fp.size());
+    DofMap mf;
+    mf.local_dofs = nfl;
+    mf.global_dofs = n_frac;
+    mf.first = first_f[rank];
+    mf.petsc_dof.resize(nfl);
+    mf.owned.resize(nfl);
+    mf.serial_dof.resize(nfl);
+    DofMap mx;
+    mx.local_dofs = nl + nfl;
+    mx.global_dofs = n_glob + n_frac;
+    mx.first = first_x[rank];
+    mx.petsc_dof.resize(nl + nfl);
+    mx.owned.resize(nl + nfl);
+    mx.serial_dof.resize(nl + nfl);
+    for (Index l = 0; l < nl; ++l) {
+      const Index g = lm.global_point[l];
+      const int q = partition.owner[g];
+      mx.petsc_dof[l] =
+          static_cast<PetscInt>(first_x[q] + numbering.petsc_of_global[g] - numbering.first[q]);
+      mx.owned[l] = lm.owned[l];
+      mx.serial_dof[l] = g;
+    }
+    mx.owned_local.assign(lm.owned_points.begin(), lm.owned_points.end());
+    for (Index f = 0; f < nfl; ++f) {
+      const Index k = funknown_global[f];
+      const int q = partition.owner[fglobal[k]];
+      mf.petsc_dof[f] = static_cast<PetscInt>(first_f[q] + pos[k]);
+      mx.petsc_dof[nl + f] =
+          static_cast<PetscInt>(first_x[q] + numbering.first[q + 1] - numbering.first[q] + pos[k]);
+      mf.owned[f] = mx.owned[nl + f] = lm.owned[fp[f]];
+      mf.serial_dof[f] = k;
+      mx.serial_dof[nl + f] = n_glob + k;
+      if (lm.owned[fp[f]]) {
+        mf.owned_local.push_back(f);
+        mx.owned_local.push_back(nl + f);
+      }
+    }
+    mf.owned_dofs = static_cast<Index>(mf.owned_local.size());
+    mx.owned_dofs = static_cast<Index>(mx.owned_local.size());
+    map_f = std::make_unique<DofMap>(std::move(mf));
+    if (n_frac > 0) halo_f = std::make_unique<Halo>(*map_f);
+    map_x = std::make_unique<DofMap>(std::move(mx));
+    halo_x = std::make_unique<Halo>(*map_x);
+    x_linear =
+        std::make_unique<DistributedLinearSolver>(*map_x, ff->tangent_pattern(*flow), flow_lc);
+    x_newton =
+        std::make_unique<DistributedNewton>(flow_newton->options(), *map_x, *halo_x, *x_linear);
+  }
+
+  /// Ghost entries of a per-fracture-unknown array from their owners (collective).
+  void refresh_f(std::vector<double>& v) {
+    if (halo_f) halo_f->update(v);
+  }
+
+  /// The prescribed fracture pressure of local point q at `time`, or `otherwise`.
+  double fracture_value(Index q, double time, double otherwise) const {
+    const Index k = fbc_of_point[q];
+    if (k < 0) return otherwise;
+    const auto& c = fracture_bc[k];
+    return (*c.value)(time, c.x, c.y, c.z);
+  }
+
+  /// s_f [1/s] of every local fracture unknown at `time` (fracture_injection / rho_w).
+  void fracture_sources(double time) {
+    const auto& fp = ff->fracture_points();
+    fsource.assign(fp.size(), 0.0);
+    for (std::size_t f = 0; f < fp.size(); ++f) {
+      const Index k = finj_of_point[fp[f]];
+      if (k < 0) continue;
+      const auto& c = fracture_inj[k];
+      fsource[f] = (*c.value)(time, c.x, c.y, c.z) / rho_w;
+    }
+  }
+
+  /// simulation.cpp's undrained_fracture_load at trial displacement x_trial, on every local
+  /// fracture unknown: right on the owned points and the first ghost layer (the aperture
+  /// reads the point's broken bonds, its balance the refreshed state), which is what the
+  /// owned rows of the mechanics read (a bond's own end or its neighbour).
+  void undrained_fracture_load(std::span<const double> x_trial) {
+    const Index nf = static_cast<Index>(fbalance.size());
+    if (nf == 0) return;
+    const auto& fp = ff->fracture_points();
+    ff->aperture(x_trial, af_trial);
+    for (Index f = 0; f < nf; ++f) {
+      const double raw = af_trial[f];
+      const double a = ff->flow_aperture(raw);
+      const double* fixed = std::isnan(fpf_fixed[f]) ? nullptr : &fpf_fixed[f];
+      const auto res = ff->undrained_fracture(f, fbalance[f], a, pf_tilde[f], fixed);
+      pf_tilde[f] = res.pressure;
+      fsp[fp[f]] = res.load;
+      fdq[fp[f]] = a > raw ? 0.0 : res.d_load_d_aperture;
+    }
+  }
+
+  /// The fracture water load of the mechanical stage from p~_f (simulation.cpp's).
+  void set_fracture_load() {
+    ff->fracture_saturation_pressure(pf_tilde, fsp);
+    const auto& g = scene.physics.fracture_force == io::FractureForce::paper
+                        ? ff->gamma_force()
+                        : ff->crossing_load_bonds();
+    gforce.assign(g.begin(), g.end());
+  }
+
+  /// The fracture part of simulation.cpp's begin_flow_step. The along-crack flow at t_n of
+  /// the implicit predictor's balance reads p_f two Gamma hops out, so a ghost's is
+  /// refreshed from its owner (as the bulk base). False on every rank when it failed on any.
+  bool begin_fracture_step(double dt, double t1, std::string* why) {
+    const Index nf = static_cast<Index>(pf.size());
+    const auto& fp = ff->fracture_points();
+    pf_tilde.resize(nf);
+    for (Index f = 0; f < nf; ++f) {
+      const double pred = split == io::SplitScheme::undrained && !fracture_undrained
+                              ? physics::fracture_predictor(pf[f], pfdot[f], dt)
+                              : pf[f];
+      pf_tilde[f] = fracture_value(fp[f], t1, pred);
+    }
+    set_fracture_load();
+    fracture_load_frozen = false;
+    if (fracture_undrained) {
+      fbalance.resize(nf);
+      fpf_fixed.assign(nf, std::numeric_limits<double>::quiet_NaN());
+      af_trial.resize(nf);
+      finflow.resize(nf);
+      std::string msg;
+      try {
+        ff->fracture_divergence(pf, finflow);
+      } catch (const NumericalError& e) {
+        msg = e.what();
+      }
+      if (max_all(msg.empty() ? 0.0 : 1.0) > 0) {
+        if (why)
+          *why = "flow predictor at t = " + std::to_string(t1) + ": " +
+                 (msg.empty() ? std::string("fracture flow failed on another rank") : msg);
+        return false;
+      }
+      refresh_f(finflow);
+      fracture_sources(t1);
+      for (Index f = 0; f < nf; ++f) {
+        auto& b = fbalance[f];
+        b.mass_n = ff->fracture_mass_density(f, pf[f], af[f]);
+        b.dt = dt;
+        b.bulk_pressure = p[fp[f]];
+        b.inflow_n = finflow[f] - lm.points.volume[fp[f]] * fsource[f];
+        if (fbc_of_point[fp[f]] >= 0) fpf_fixed[f] = pf_tilde[f];
+      }
+      ff->aperture_gradient(fagrad);
+      std::fill(fdq.begin(), fdq.end(), 0.0);
+    }
+    fglobal_start = fglobal;
+    return true;
+  }
+
+  /// simulation.cpp's prepare_fracture_stage: p_f,n (p_w,n for new unknowns, flagged
+  /// created), a_f,n (the floored aperture of u_n for new ones), a_f,n+1 from the
+  /// mechanical stage's x, the Dirichlet rows and the start [p~; p~_f]. The apertures are
+  /// refreshed from the owners (an outer ghost's is truncated).
+  void prepare_fracture_stage(double t1) {
+    const Index n = nl, nf = ff->num_fracture_points();
+    const Index nf0 = static_cast<Index>(pf.size());
+    const auto& fp = ff->fracture_points();
+    pf_n_step.resize(nf);
+    af_n_step.resize(nf);
+    af_new.resize(nf);
+    af_raw.resize(nf);
+    fcreated.assign(nf, 0);
+    std::copy(pf.begin(), pf.end(), pf_n_step.begin());
+    std::copy(af.begin(), af.end(), af_n_step.begin());
+    if (nf > nf0) {
+      ff->aperture(u, af_raw);
+      for (Index f = nf0; f < nf; ++f) {
+        pf_n_step[f] = p[fp[f]];
+        af_n_step[f] = ff->flow_aperture(af_raw[f]);
+        fcreated[f] = 1;
+      }
+    }
+    refresh_f(af_n_step);
+    ff->aperture(x, af_raw);
+    for (Index f = 0; f < nf; ++f) af_new[f] = ff->flow_aperture(af_raw[f]);
+    refresh_f(af_new);
+    ff->set_aperture(af_new);
+    fracture_sources(t1);
+    flow_system->set_fracture_step(fstep_of());
+    auto& cons = flow_system->constrained_mut();
+    cons.assign(n + nf, 0);
+    std::copy(flow_cons_bulk.begin(), flow_cons_bulk.end(), cons.begin());
+    fx.resize(n + nf);
+    fx_r.resize(n + nf);
+    std::copy(p_new.begin(), p_new.end(), fx.begin());
+    for (Index f = 0; f < nf; ++f) {
+      const double start = f < static_cast<Index>(pf_tilde.size()) ? pf_tilde[f] : p_tilde[fp[f]];
+      fx[n + f] = fracture_value(fp[f], t1, start);
+      if (fbc_of_point[fp[f]] >= 0) cons[n + f] = 1;
+    }
+  }
+
+  physics::FractureStep fstep_of() const {
+    physics::FractureStep f;
+    f.pressure_n = pf_n_step;
+    f.aperture_n = af_n_step;
+    f.created = fcreated;
+    f.source = fsource;
+    return f;
   }
 
   /// simulation.cpp's begin_flow_step: the undrained predictor's coefficients (71)-(73)
@@ -630,16 +1050,16 @@ struct ParallelSimulation::Impl {
       for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
       trf_n[i] = tr;
     }
+    if (ff) return begin_fracture_step(dt, t1, why);
     return true;
   }
 
   /// simulation.cpp's flow_stage on the converged displacement x (undrained / drained: no
-  /// fixed-stress lag). d eps_v and p~ are refreshed from the owners first (tr F of the
-  /// outer ghost layer is truncated), so the flow Newton starts from consistent ghosts.
+  /// fixed-stress lag). advance() evaluated d eps_v and p~ (and p~_f) at x and refreshed
+  /// them from the owners first (tr F of the outer ghost layer is truncated), so the flow
+  /// Newton starts from consistent ghosts. With fracture flow the unknown is [p; p_f]
+  /// (map_x) and the water balance adds the fracture water of the owned unknowns.
   bool flow_stage_coupled(double dt, double t1, std::string* why) {
-    water_fn(x);
-    halo_p->update(deps);
-    halo_p->update(p_tilde);
     const double b3 = scene.time.beta3;
     for (Index i = 0; i < nl; ++i) {
       deps_flow[i] = deps[i];
@@ -655,32 +1075,57 @@ struct ParallelSimulation::Impl {
     flow_system->set_step(fs);
     p_new = p_tilde;
     for (const auto& pc : pressure_bc) p_new[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
-    auto no = flow_newton->options();
+    if (ff) prepare_fracture_stage(t1);
+    DistributedNewton& nt = ff ? *x_newton : *flow_newton;
+    auto no = nt.options();
     no.atol = 1e-14 * volume_total;
-    flow_newton->set_options(no);
-    const auto nr = flow_newton->solve(*flow_system, p_new);
+    nt.set_options(no);
+    const auto nr = nt.solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
     flow_iterations = nr.iterations;
     flow_factorizations = nr.factorizations;
     flow_linear_iterations = nr.linear_iterations;
+    const Index n_glob = model.points.size();
     if (!nr.converged) {
       if (why) {
         std::ostringstream os;
         os << "flow Newton at t = " << t1 << " (dt = " << dt << "): " << nr.failure;
-        if (nr.worst_dof >= 0) os << "; worst residual at point " << nr.worst_dof;
+        if (ff && nr.worst_dof >= n_glob)
+          os << "; worst residual at the fracture pressure of point "
+             << fglobal[nr.worst_dof - n_glob];
+        else if (nr.worst_dof >= 0)
+          os << "; worst residual at point " << nr.worst_dof;
         *why = os.str();
       }
       return false;
     }
-    flow->residual(p_new, fs, flow_r);
+    double m1_fracture = 0.0, supplied_fracture = 0.0;
+    if (ff) {
+      const Index nf = ff->num_fracture_points();
+      const auto& fp = ff->fracture_points();
+      std::copy_n(fx.begin(), nl, p_new.begin());
+      pf_new.assign(fx.begin() + nl, fx.end());
+      ff->residual(*flow, fx, fs, fstep_of(), fx_r);
+      std::copy_n(fx_r.begin(), nl, flow_r.begin());
+      const auto& cons = flow_system->constrained();
+      for (Index f = 0; f < nf; ++f) {
+        if (!lm.owned[fp[f]]) continue;
+        if (cons[nl + f]) supplied_fracture += rho_w * fx_r[nl + f];
+        supplied_fracture += dt * rho_w * lm.points.volume[fp[f]] * fsource[f];
+      }
+      m1_fracture = owned_fracture_mass(pf_new, af_new);
+      fracture_mass_new = m1_fracture;
+    } else {
+      flow->residual(p_new, fs, flow_r);
+    }
     // Water balance over the owned points (ghosts masked out: no pore space).
     std::vector<double> mask0(nl), mask1(nl);
     for (Index i = 0; i < nl; ++i) {
       mask0[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
       mask1[i] = lm.owned[i] ? eps_v[i] + deps_flow[i] : ghost_mask[i];
     }
-    const double m1 = sum_all(flow->water_mass(p_new, mask1));
-    const double m0 = sum_all(flow->water_mass(p, mask0));
-    double supplied = 0.0;
+    const double m1 = sum_all(flow->water_mass(p_new, mask1)) + m1_fracture;
+    const double m0 = sum_all(flow->water_mass(p, mask0)) + (ff ? fracture_mass_n : 0.0);
+    double supplied = supplied_fracture;
     const auto& cons = flow_system->constrained();
     for (Index i : lm.owned_points) {
       supplied += dt * rho_w * lm.points.volume[i] * source[i];
@@ -718,6 +1163,17 @@ struct ParallelSimulation::Impl {
 
   void commit_flow(double dt) {
     const double b3 = scene.time.beta3;
+    if (ff) {
+      const Index nf = static_cast<Index>(pf_new.size()), nf0 = static_cast<Index>(pf.size());
+      std::vector<double> rate(nf, 0.0);
+      for (Index f = 0; f < nf; ++f)
+        rate[f] = physics::beta3_rate(pf_new[f] - pf_n_step[f], dt, b3, f < nf0 ? pfdot[f] : 0.0);
+      pfdot.swap(rate);
+      pf = pf_new;
+      af = af_new;
+      fracture_mass_n = fracture_mass_new;
+      layout.fracture_pressure_unknowns = static_cast<Index>(fglobal.size());
+    }
     for (Index i = 0; i < nl; ++i) {
       pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
       eps_v[i] += deps_flow[i];
@@ -943,14 +1399,42 @@ struct ParallelSimulation::Impl {
         mech->update_bonds(broken);
         system->bump_version();
         if (fluid) flow->update_bonds(broken);
+        if (ff) {
+          // The fracture set is irreversible inside FractureFlow: put back the step's.
+          ff->update_bonds(broken);
+          const bool changed = fglobal.size() != fglobal_start.size();
+          for (std::size_t k = fglobal_start.size(); k < fglobal.size(); ++k)
+            fglobal_flag[fglobal[k]] = 0;
+          fglobal = fglobal_start;
+          apply_fracture_set(changed);
+        }
       }
     };
+    const std::vector<double> x_start = fracture_undrained ? x : std::vector<double>{};
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(*system, x);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
       rep.residual = nr.final_residual;
+      if (!nr.converged && pass == 0 && fracture_undrained && !fracture_load_frozen &&
+          !fglobal.empty()) {
+        // As simulation.cpp: past a capillary peak suction the implicit fracture load
+        // stagnates the quasi-static Newton; re-solve once with the explicit load (74).
+        // Collective: convergence and the global fracture set are the same on every rank.
+        const Index nf = static_cast<Index>(pf.size());
+        const auto& fp = ff->fracture_points();
+        for (Index f = 0; f < nf; ++f)
+          pf_tilde[f] = fracture_value(fp[f], t1, physics::fracture_predictor(pf[f], pfdot[f], dt));
+        set_fracture_load();
+        std::fill(fdq.begin(), fdq.end(), 0.0);
+        fracture_load_frozen = true;
+        rep.explicit_fracture_load = true;
+        system->bump_version();
+        x = x_start;
+        --pass;
+        continue;
+      }
       if (!nr.converged) {
         if (why) {
           std::ostringstream os;
@@ -978,8 +1462,19 @@ struct ParallelSimulation::Impl {
       system->bump_version();
     }
     if (fluid) {
-      // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
-      if (new_total > 0) flow->update_bonds(broken);
+      // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31): d eps_v
+      // and p~ (p~_f) at the converged displacement, refreshed from the owners; later
+      // residuals (reactions) keep the fracture load of the converged mechanical stage.
+      water_fn(x);
+      fracture_load_frozen = true;
+      halo_p->update(deps);
+      halo_p->update(p_tilde);
+      if (ff) refresh_f(pf_tilde);
+      if (new_total > 0) {
+        flow->update_bonds(broken);
+        // New fracture points get unknowns; flow_stage starts them at p_f = p_w,n.
+        if (ff) grow_fracture_set();
+      }
       if (!flow_stage_coupled(dt, t1, why)) {
         revert_bonds();
         return false;
@@ -1134,6 +1629,15 @@ struct ParallelSimulation::Impl {
     return sum_all(c);
   }
 
+  /// Per local point: p_f (NaN where not a fracture point) or a_f (0), from the state.
+  std::vector<double> fracture_field_local(bool pressure) const {
+    std::vector<double> out(nl, pressure ? std::numeric_limits<double>::quiet_NaN() : 0.0);
+    const auto& fp = ff->fracture_points();
+    const auto& v = pressure ? pf : af;
+    for (std::size_t f = 0; f < v.size(); ++f) out[fp[f]] = v[f];
+    return out;
+  }
+
   std::vector<double> saturation_local() const {
     std::vector<double> out(nl);
     flow->saturation(p, out);
@@ -1175,6 +1679,15 @@ std::vector<double> ParallelSimulation::pressure() const {
 std::vector<double> ParallelSimulation::saturation() const {
   return impl_->fluid ? impl_->gather(impl_->saturation_local(), 1) : std::vector<double>{};
 }
+std::vector<double> ParallelSimulation::fracture_pressure() const {
+  return impl_->ff ? impl_->gather(impl_->fracture_field_local(true), 1) : std::vector<double>{};
+}
+std::vector<double> ParallelSimulation::aperture() const {
+  return impl_->ff ? impl_->gather(impl_->fracture_field_local(false), 1) : std::vector<double>{};
+}
+Index ParallelSimulation::fracture_pressure_unknowns() const {
+  return static_cast<Index>(impl_->fglobal.size());
+}
 std::vector<double> ParallelSimulation::reaction(const std::string& set) const {
   return impl_->reaction(set);
 }
@@ -1210,6 +1723,12 @@ CommStats ParallelSimulation::comm_stats() const {
   c.halo_bytes = s.halo_u->updates() * s.halo_u->bytes_per_update() +
                  (s.halo_p ? s.halo_p->updates() * s.halo_p->bytes_per_update() : 0.0);
   c.bond_exchange_bytes = s.bond_bytes;
+  c.fracture_exchange_bytes = s.fracture_bytes;
+  c.fracture_unknowns = s.ff ? s.ff->num_fracture_points() : 0;
+  if (s.halo_f) {
+    c.halo_updates += s.halo_f->updates();
+    c.halo_bytes += s.halo_f->updates() * s.halo_f->bytes_per_update();
+  }
   return c;
 }
 
@@ -1291,6 +1810,9 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
     if (wants(io::FieldName::damage)) sd.fields["damage"] = {damage(), 1};
     if (s.fluid && wants(io::FieldName::pressure)) sd.fields["pressure"] = {pressure(), 1};
     if (s.fluid && wants(io::FieldName::saturation)) sd.fields["saturation"] = {saturation(), 1};
+    if (s.ff && wants(io::FieldName::fracture_pressure))
+      sd.fields["fracture_pressure"] = {fracture_pressure(), 1};
+    if (s.ff && wants(io::FieldName::aperture)) sd.fields["aperture"] = {aperture(), 1};
     if (wants(io::FieldName::dissipated_energy) && s.fracture)
       sd.fields["dissipated_energy"] = {dissipated_energy(), 1};
     if (wants(io::FieldName::broken) || s.fracture) sd.broken = broken();
@@ -1302,8 +1824,9 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
   const Index ghosts = sum_all(s.lm.num_ghosts());
   obs.on_start("stages: " + stages +
                "; unknowns: " + std::to_string(s.layout.displacement_unknowns) + " displacement, " +
-               std::to_string(s.layout.pressure_unknowns) +
-               " pressure, 0 fracture pressure; points: " + std::to_string(s.layout.points) +
+               std::to_string(s.layout.pressure_unknowns) + " pressure, " +
+               std::to_string(s.layout.fracture_pressure_unknowns) +
+               " fracture pressure; points: " + std::to_string(s.layout.points) +
                ", bonds: " + std::to_string(s.model.family.num_bonds()) +
                "; ghost points (all ranks): " + std::to_string(ghosts));
   auto warn_degenerate = [&](Index count) {
@@ -1366,6 +1889,14 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
     rep.cutbacks = level;
     rep.degenerate_points = s.degenerate_count();
     if (rep.degenerate_points > degenerate_reported) warn_degenerate(rep.degenerate_points);
+    if (rep.explicit_fracture_load) {
+      ++summary.explicit_fracture_steps;
+      std::ostringstream os;
+      os << "t = " << s.t << " s: the implicit fracture predictor's mechanical Newton stagnated"
+         << " (a crack passing its capillary peak suction snaps open); the step was solved with"
+         << " the fracture load of the explicit predictor (74)";
+      obs.on_warning(os.str());
+    }
     degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) ++s.step;

@@ -15,9 +15,10 @@
 // dry mechanics (quasi-static or implicit Newmark, correspondence or ordinary, bond
 // breakage with either rule, staggered re-solves, gravity, displacement and force
 // conditions), flow on a rigid skeleton (saturated or unsaturated, pressure and flux
-// conditions) and coupled flow-deformation with the undrained (default) or drained split.
-// Not supported: the fixed_stress split, fracture flow, pcg_bond, checkpoints and
-// --restart.
+// conditions) and coupled flow-deformation with the undrained (default) or drained split,
+// with fracture flow (a global fracture numbering in the serial order, the flow unknown
+// [p; p_f] over one PETSc matrix). Not supported: the fixed_stress split, pcg_bond,
+// checkpoints and --restart.
 #pragma once
 
 #include <memory>
@@ -41,10 +42,12 @@ struct CommStats {
   Index owned_points = 0;
   Index ghost_points = 0;
   Index local_bonds = 0;
-  long halo_updates = 0;          ///< ghost refreshes so far (all fields)
-  double halo_bytes = 0.0;        ///< bytes received by ghost refreshes so far
-  double bytes_per_update = 0.0;  ///< bytes received per refresh of the main field
-  long bond_exchange_bytes = 0;   ///< bytes of broken-bond lists received so far
+  long halo_updates = 0;             ///< ghost refreshes so far (all fields)
+  double halo_bytes = 0.0;           ///< bytes received by ghost refreshes so far
+  double bytes_per_update = 0.0;     ///< bytes received per refresh of the main field
+  long bond_exchange_bytes = 0;      ///< bytes of broken-bond lists received so far
+  long fracture_exchange_bytes = 0;  ///< bytes of new-fracture-point lists received so far
+  Index fracture_unknowns = 0;       ///< local fracture unknowns (owned and ghost)
 };
 
 class ParallelSimulation {
@@ -71,6 +74,11 @@ class ParallelSimulation {
   std::vector<double> dissipated_energy() const;
   std::vector<double> pressure() const;    ///< empty without fluid
   std::vector<double> saturation() const;  ///< empty without fluid
+  /// p_f per point (NaN where not a fracture point), a_f per point (0 there); empty
+  /// without fracture flow. P_f: the global number of fracture unknowns.
+  std::vector<double> fracture_pressure() const;
+  std::vector<double> aperture() const;
+  Index fracture_pressure_unknowns() const;
   std::vector<double> reaction(const std::string& set) const;
   double external_work() const;
   double stored_energy() const;

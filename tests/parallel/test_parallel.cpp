@@ -1,8 +1,9 @@
 // The distributed path against the serial Simulation on the same scenes (issue 10): run
 // with `mpirun -np 1` and `-np 2`; every rank also runs the serial reference. Fields must
 // agree to 1e-9 relative (max |a - b| / max |a|): elastic mechanics, a geometrically
-// nonlinear dynamic run, flow on a rigid skeleton (unsaturated, periodic), and an edge
-// crack that grows across the partition boundary (the same broken-bond set). The results
+// nonlinear dynamic run, flow on a rigid skeleton (unsaturated, periodic), an edge crack
+// that grows across the partition boundary (the same broken-bond set), coupled flow with
+// and without fracture flow (the same fracture points, p_f and apertures). The results
 // file of a distributed run has the serial schema. Also: `test_parallel --compare A B`
 // compares two results files (used by run_ppm_solve.cmake).
 #include <gtest/gtest.h>
@@ -353,6 +354,131 @@ TEST(Parallel, SaturatedCoupledCrackAcrossThePartitionMatchesSerial) {
               << crossing << " across the partition, " << beyond << " inside part 1\n";
 }
 
+/// The saturated coupled crack of tests/parallel/fracture_plate.yaml (fracture flow on):
+/// `force` is physics.fracture_force, `steps` the number of 1 s steps.
+std::string fracture_scene(const std::string& force, int steps) {
+  std::string material = test::elastic_material();
+  material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.3");
+  material += "    fluid: {permeability: 1.0e-14}\n    fracture: {energy_release_rate: 2.0}\n";
+  return test::plate_scene(
+      0.03, 0.03, 0.001,
+      "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}\n", material,
+      "physics: {fluid: saturated, fracture_flow: true, fracture_force: " + force +
+          "}\nboundary_conditions:\n"
+          "  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}\n"
+          "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}, pressure: 0}\n"
+          "time: {end: " +
+          std::to_string(steps) +
+          ", step: 1}\n"
+          "solver: {newton: {rtol: 1.0e-11, max_iterations: 30}, factorization: {reuse: exact}}\n");
+}
+
+/// Entries that are NaN in one field and not in the other (for p_f: fracture points that
+/// differ; NaN marks a point without one).
+Index fracture_set_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return std::numeric_limits<Index>::max();
+  Index d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) d += std::isnan(a[i]) != std::isnan(b[i]);
+  return d;
+}
+
+TEST(Parallel, FractureFlowAcrossThePartitionMatchesSerial) {
+  // Fracture flow (physics.fracture_flow, the implicit fracture predictor) on the saturated
+  // coupled crack: the pre-crack's fracture points from the start, new ones as the crack
+  // grows across the cut at x = 15 mm, for both fracture-force rules (set explicitly, so
+  // the test does not depend on the default). factorization.reuse: exact makes the serial
+  // flow Newton solve directly, as the distributed one does: with the default Krylov reuse
+  // its GMRES forcing term (a tenth of the Newton target) leaves p and p_f 4e-9 apart on
+  // this ill-conditioned fracture system (measured with the crossing rule, on 1 rank too).
+  // A step that fails must fail on both; both then cut it back the same way. The crossing
+  // rule runs 3 steps: at t = 4 s its mechanical Newton stalls in this scene, serially too
+  // and with the explicit fracture predictor as well: the mouth's corner points 420 and 450
+  // keep one unbroken bond each (damage 0.94), a mechanism that the crossing fracture water
+  // force loads (every factorization needs the null-space shift; docs/numerics.md).
+  for (const std::string force : {"paper", "crossing"}) {
+    SCOPED_TRACE(force);
+    const bool paper = force == "paper";
+    const int steps = paper ? 4 : 3;
+    const auto scene = io::parse_scene_text(fracture_scene(force, steps), "fracture.yaml");
+    const auto model = simulation::build_model(scene);
+    simulation::Simulation serial(scene, model);
+    ParallelSimulation par(scene, model);
+    ASSERT_EQ(par.fracture_pressure_unknowns(), serial.fracture_pressure_unknowns());
+    const auto initial = serial.fracture_pressure();
+    ASSERT_GT(serial.fracture_pressure_unknowns(), 10) << "the pre-crack's fracture points";
+    double t = 0.0, dt = 1.0;
+    int cutbacks = 0;
+    while (t < steps - 1e-9 && cutbacks <= 1) {
+      std::string why_s, why_p;
+      const bool ok_s = serial.advance(dt, &why_s);
+      const bool ok_p = par.advance(dt, &why_p);
+      ASSERT_EQ(ok_p, ok_s) << "t = " << t << ", dt = " << dt << ": " << why_s << " | " << why_p;
+      if (!ok_s) {
+        dt *= 0.5;
+        ++cutbacks;
+        continue;
+      }
+      t += dt;
+      const auto &a = serial.last_step(), &b = par.last_step();
+      ASSERT_EQ(b.explicit_fracture_load, a.explicit_fracture_load) << "t = " << t;
+      ASSERT_EQ(b.newton_iterations, a.newton_iterations) << "t = " << t;
+      ASSERT_EQ(b.newton_iterations_flow, a.newton_iterations_flow) << "t = " << t;
+      ASSERT_EQ(par.broken_bond_count(), serial.broken_bond_count()) << "t = " << t;
+      ASSERT_EQ(par.fracture_pressure_unknowns(), serial.fracture_pressure_unknowns())
+          << "t = " << t;
+      EXPECT_NEAR(par.water_balance_error(), serial.water_balance_error(), 1e-10) << "t = " << t;
+      // Gathers are collective: every rank evaluates, rank 0 prints.
+      const double du = rel_diff(serial.displacement(), par.displacement());
+      const double dpf = rel_diff(serial.fracture_pressure(), par.fracture_pressure());
+      if (rank() == 0)
+        std::cout << "  " << force << " t = " << t << ": P_f "
+                  << serial.fracture_pressure_unknowns() << ", broken pairs "
+                  << serial.broken_bond_count() << ", displacement " << du << ", fracture pressure "
+                  << dpf << "\n";
+    }
+    ASSERT_GE(t, 2.0 - 1e-9) << "the run must reach the crack's growth";
+    const auto fs = serial.fracture_pressure(), fp = par.fracture_pressure();
+    EXPECT_EQ(fracture_set_difference(fs, fp), 0) << "same fracture points";
+    // New fracture points on both sides of the cut (x = 15 mm with 2 parts).
+    const auto part = partition_rcb(model.points, 2);
+    Index created[2] = {0, 0};
+    for (std::size_t i = 0; i < fs.size(); ++i)
+      if (!std::isnan(fs[i]) && std::isnan(initial[i])) ++created[part.owner[i]];
+    EXPECT_GT(created[0], 0) << "the crack grew in part 0";
+    // Measured (2 ranks): paper 245 + 20 new fracture points by t = 4 s, crossing 4 + 0 by 3 s.
+    if (paper) EXPECT_GT(created[1], 0) << "the crack grew into part 1";
+    const auto b = par.broken();
+    const auto bs = serial.broken();
+    EXPECT_TRUE(std::equal(b.begin(), b.end(), bs.begin(), bs.end())) << "same broken-bond set";
+    EXPECT_LT(measured(force + " fracture flow: displacement",
+                       rel_diff(serial.displacement(), par.displacement())),
+              kTol);
+    EXPECT_LT(
+        measured(force + " fracture flow: pressure", rel_diff(serial.pressure(), par.pressure())),
+        kTol);
+    EXPECT_LT(measured(force + " fracture flow: fracture pressure", rel_diff(fs, fp)), kTol);
+    EXPECT_LT(
+        measured(force + " fracture flow: aperture", rel_diff(serial.aperture(), par.aperture())),
+        kTol);
+    EXPECT_LT(measured(force + " fracture flow: damage", rel_diff(serial.damage(), par.damage())),
+              kTol);
+    EXPECT_LT(measured(force + " fracture flow: reaction(top)",
+                       rel_diff(serial.reaction("top"), par.reaction("top"))),
+              kTol);
+    double pfmax = 0.0;
+    for (double v : fs)
+      if (!std::isnan(v)) pfmax = std::max(pfmax, std::abs(v));
+    EXPECT_GT(pfmax, 300.0) << "the fracture pressure must move (Pa)";
+    const auto cs = par.comm_stats();
+    if (rank() == 0)
+      std::cout << force << " fracture flow: t = " << t << ", " << cutbacks << " cut-backs, P_f "
+                << serial.fracture_pressure_unknowns() << " (" << created[0] << " + " << created[1]
+                << " new in parts 0 + 1), " << serial.broken_bond_count()
+                << " broken pairs; rank 0: " << cs.fracture_unknowns << " local fracture unknowns, "
+                << cs.fracture_exchange_bytes << " bytes of fracture-point lists received\n";
+  }
+}
+
 std::string unsaturated_scene(const std::string& split) {
   std::string material = test::elastic_material();
   material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.35");
@@ -419,7 +545,8 @@ std::vector<std::string> compare_results(const std::string& a, const std::string
     for (const auto& [name, f] : sa.fields) {
       const auto it = sb.fields.find(name);
       if (it == sb.fields.end() || it->second.columns != f.columns ||
-          rel_diff(f.values, it->second.values) > kTol)
+          rel_diff(f.values, it->second.values) > kTol ||
+          fracture_set_difference(f.values, it->second.values) != 0)  // NaN where p_f is none
         bad.push_back("step " + std::to_string(s) + ": field " + name);
     }
   }
