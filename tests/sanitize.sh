@@ -16,7 +16,7 @@
 # tests/sanitizers/scale_timeouts.cmake; tests without a TIMEOUT get 1500 s times it).
 set -uo pipefail
 src=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-build=${1:-$src/build-sanitize}
+build=$(realpath -m "${1:-$src/build-sanitize}")  # absolute: LD_PRELOAD and the ctest wrapper
 jobs=${PPM_SANITIZE_JOBS:-$(nproc)}
 scale=${PPM_SANITIZE_TIMEOUT_SCALE:-4}
 [[ $scale =~ ^[1-9][0-9]*$ ]] ||
