@@ -7,7 +7,9 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -352,16 +354,34 @@ TEST(FractureFlowRun, InjectionIntoAPreCutCrackOpensItAndBalancesTheWater) {
 // traction at m = 3. With `paper` (Gamma_force of design §6.2: both ends fracture points)
 // only the bonds between the two first rows do: 5/34 = 0.147 of it, and the crack opens
 // that fraction of Sneddon's.
-double sneddon_ratio(const std::string& force, double* lo_out) {
+/// `half_length` a [m] of the crack; the plate is 8 a wide (48 mm at a = 6 mm).
+double sneddon_ratio(const std::string& force, double* lo_out, double half_length = 0.006) {
+  const double a = half_length, side = 8.0 * a, c = 0.5 * side;
+  auto num = [](double v) {
+    std::ostringstream os;
+    os << std::setprecision(12) << v;
+    return os.str();
+  };
   const std::string text =
-      "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [0.048, 0.048]}}\n"
+      "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [" + num(side) + ", " +
+      num(side) +
+      "]}}\n"
       "  spacing: 0.001\n  horizon_ratio: 3\n"
-      "  cracks:\n    - {name: c, polyline: [[0.018, 0.024], [0.030, 0.024]]}\n"
-      "  sets:\n    crack: {box: {min: [0.017, 0.0215], max: [0.031, 0.0265]}}\n"
+      "  cracks:\n    - {name: c, polyline: [[" +
+      num(c - a) + ", " + num(c) + "], [" + num(c + a) + ", " + num(c) +
+      "]]}\n"
+      "  sets:\n    crack: {box: {min: [" +
+      num(c - a - 0.001) + ", " + num(c - 0.0025) + "], max: [" + num(c + a + 0.001) + ", " +
+      num(c + 0.0025) +
+      "]}}\n"
       "    left: {box: {min: [-1, -1], max: [0.00101, 2]}}\n"
-      "    right: {box: {min: [0.04699, -1], max: [2, 2]}}\n"
+      "    right: {box: {min: [" +
+      num(side - 0.00101) +
+      ", -1], max: [2, 2]}}\n"
       "    bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}\n"
-      "    top: {box: {min: [-1, 0.04699], max: [2, 2]}}\n"
+      "    top: {box: {min: [-1, " +
+      num(side - 0.00101) +
+      "], max: [2, 2]}}\n"
       "materials:\n  rock:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e9\n"
       "    shear_modulus: 0.6e9\n    solid_density: 2000\n    porosity: 0.25\n"
       "    fracture: {energy_release_rate: 1.0e9}\n"
@@ -383,14 +403,14 @@ double sneddon_ratio(const std::string& force, double* lo_out) {
   EXPECT_TRUE(sim.advance(1.0, &why)) << why;
   const double e = 9.0 * 1.0e9 * 0.6e9 / (3.0 * 1.0e9 + 0.6e9);
   const double nu = (3.0 * 1.0e9 - 2.0 * 0.6e9) / (2.0 * (3.0 * 1.0e9 + 0.6e9));
-  const double p = 1.0e5, a = 0.006;
+  const double p = 1.0e5;
   const auto af = sim.aperture();
   const auto pf = sim.fracture_pressure();
   double lo = 1e300, hi = 0.0;
   Index count = 0;
   for (Index i : model.sets.at("crack")) {
     if (std::isnan(pf[i])) continue;  // not a fracture point
-    const double x = model.points.coords(i)[0] - 0.024;
+    const double x = model.points.coords(i)[0] - c;
     if (std::abs(x) > 0.5 * a) continue;  // the central half of the crack
     const double sneddon = 4.0 * p * (1.0 - nu * nu) / e * std::sqrt(a * a - x * x);
     lo = std::min(lo, af[i] / sneddon);
@@ -415,6 +435,12 @@ TEST(FractureFlowRun, PressurizedCrackOpensAsSneddonWithTheCrossingFractureForce
   const double hi_paper = sneddon_ratio("paper", &lo_paper);
   EXPECT_GT(lo_paper, 0.10);
   EXPECT_LT(hi_paper, 0.22);
+  // a = 10 d (80 mm plate): the crossing rule within 15 % of Sneddon (measured 1.07-1.12:
+  // the lattice crack reaches about d/2 beyond its nominal tips).
+  double lo10 = 0.0;
+  const double hi10 = sneddon_ratio("crossing", &lo10, 0.010);
+  EXPECT_GT(lo10, 0.85);
+  EXPECT_LT(hi10, 1.15);
 }
 
 /// Example 1's soil (issue 4): K = 13.46 GPa, mu_s = 10.95 GPa, G_c = 95 J/m^2,
