@@ -129,7 +129,8 @@ int main(int argc, char** argv) {
       ppm::parallel::ParallelSimulation psim(scene, model, threads > 0 ? threads : 1);
       LogObserver observer;
       ppm::simulation::RunOptions ro;
-      ro.output_path = output;
+      ro.output_path = restart.empty() ? output : restart;
+      ro.restart = !restart.empty();
       ro.stop = &g_stop;
       std::signal(SIGINT, on_signal);
       std::signal(SIGTERM, on_signal);

@@ -125,19 +125,13 @@ int world_size_() {
 
 }  // namespace
 
-void check_supported(const io::Scene& s, bool restart) {
-  if (restart)
-    throw InputError({Diagnostic{s.file, 0, 0, "--restart",
-                                 "restarting is not supported by the distributed (MPI) path "
-                                 "(it writes no checkpoint); run with one process"}});
+void check_supported(const io::Scene& s, bool /*restart: supported (the serial schema)*/) {
   if (s.physics.fluid != io::FluidPhysics::none && !s.physics.rigid_skeleton &&
       s.physics.split == io::SplitScheme::fixed_stress)
     throw unsupported(s, "physics.split",
                       "the fixed_stress split (use undrained, the default, or drained)");
   if (s.solver.linear == io::LinearSolverChoice::pcg_bond)
     throw unsupported(s, "solver.linear", "pcg_bond (use cg: CG with GAMG)");
-  if (s.output.checkpoint_every > 0)
-    throw unsupported(s, "output.checkpoint_every", "writing checkpoints");
   if (s.solver.preconditioner == io::PreconditionerChoice::hypre && !hypre_available())
     throw InputError({Diagnostic{s.file, 0, 0, "solver.preconditioner",
                                  "hypre is not available in this PETSc build (use gamg)"}});
@@ -1582,6 +1576,222 @@ struct ParallelSimulation::Impl {
     return out;
   }
 
+  /// Per-bond values (block per bond) of the owned rows gathered into the global family
+  /// order, on every rank (collective).
+  template <class T>
+  std::vector<T> gather_bond_values(std::span<const T> local, int block, MPI_Datatype type) const {
+    const auto& gf = model.family;
+    std::vector<T> mine;
+    for (Index l : lm.owned_points)
+      for (Index b = lm.family.begin(l); b < lm.family.end(l); ++b)
+        for (int c = 0; c < block; ++c) mine.push_back(local[b * block + c]);
+    std::vector<int> counts(size, 0), displs(size, 0);
+    for (int q = 0; q < size; ++q)
+      for (Index pp = numbering.first[q]; pp < numbering.first[q + 1]; ++pp) {
+        const Index g = numbering.global_of_petsc[pp];
+        counts[q] += static_cast<int>((gf.end(g) - gf.begin(g)) * block);
+      }
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    std::vector<T> petsc_order(gf.num_bonds() * block);
+    MPI_Allgatherv(mine.data(), static_cast<int>(mine.size()), type, petsc_order.data(),
+                   counts.data(), displs.data(), type, PETSC_COMM_WORLD);
+    std::vector<T> out(petsc_order.size());
+    Index k = 0;
+    for (Index pp = 0; pp < model.points.size(); ++pp) {
+      const Index g = numbering.global_of_petsc[pp];
+      for (Index b = gf.begin(g); b < gf.end(g); ++b)
+        for (int c = 0; c < block; ++c) out[b * block + c] = petsc_order[k++];
+    }
+    return out;
+  }
+
+  /// A per-fracture-unknown array (local unknowns) gathered in the global fracture order
+  /// (fglobal), on every rank, from the owners (collective).
+  std::vector<double> gather_fracture(std::span<const double> local) const {
+    const auto& fp = ff->fracture_points();
+    std::vector<double> mine;
+    for (std::size_t f = 0; f < funknown_global.size(); ++f)
+      if (lm.owned[fp[f]]) {
+        mine.push_back(static_cast<double>(funknown_global[f]));
+        mine.push_back(local[f]);
+      }
+    int count = static_cast<int>(mine.size());
+    std::vector<int> counts(size), displs(size, 0);
+    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    std::vector<double> all(displs[size - 1] + counts[size - 1]);
+    MPI_Allgatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(),
+                   MPI_DOUBLE, PETSC_COMM_WORLD);
+    std::vector<double> out(fglobal.size(), 0.0);
+    for (std::size_t k = 0; k + 1 < all.size(); k += 2)
+      out[static_cast<std::size_t>(all[k])] = all[k + 1];
+    return out;
+  }
+
+  /// The state at a step boundary in the serial checkpoint's schema (simulation.cpp's
+  /// make_checkpoint; global serial order of points, bonds and fracture unknowns), on every
+  /// rank (collective; rank 0 writes it). The Newton's kept matrices are not stored: a
+  /// restarted distributed run refactorizes at its first step (and a serial restart of this
+  /// checkpoint does too: get_newton finds no newton_* keys). volume_lag is zero (no
+  /// fixed-stress split here).
+  io::CheckpointData make_checkpoint(const std::string& note) const {
+    io::CheckpointData c;
+    c.note = note;
+    c.reals["u"] = gather(u, dim);
+    c.reals["v"] = gather(v, dim);
+    c.reals["a"] = gather(a, dim);
+    c.reals["dissipated"] = gather(dissipated, 1);
+    c.reals["f_ext_n"] = gather(f_ext_n, dim);
+    c.reals["residual_n"] = gather(residual_n, dim);
+    c.flags["broken"] = gather_bond_values<std::uint8_t>(broken, 1, MPI_UINT8_T);
+    if (fluid) {
+      c.reals["p"] = gather(p, 1);
+      c.reals["pdot"] = gather(pdot, 1);
+      c.reals["eps_v"] = gather(eps_v, 1);
+      c.reals["vdot"] = gather(vdot, 1);
+      c.reals["source_n"] = gather(source_n, 1);
+      c.reals["volume_lag"] = std::vector<double>(model.points.size(), 0.0);
+    }
+    if (ff) {
+      c.reals["fracture_points"] = std::vector<double>(fglobal.begin(), fglobal.end());
+      c.reals["p_f"] = gather_fracture(pf);
+      c.reals["pdot_f"] = gather_fracture(pfdot);
+      c.reals["aperture_f"] = gather_fracture(af);
+    }
+    if (fracture && !rigid) {
+      c.reals["bond_energy"] = gather_bond_values<double>(bond_energy, 1, MPI_DOUBLE);
+      c.reals["pair_force"] = gather_bond_values<double>(pair_force, dim, MPI_DOUBLE);
+    }
+    c.scalars["time"] = t;
+    c.scalars["step"] = static_cast<double>(step);
+    c.scalars["external_work"] = w_ext;
+    c.scalars["force_peak"] = force_peak;
+    c.scalars["stored_energy"] = e_stored;
+    c.scalars["kinetic_energy"] = e_kin;
+    c.scalars["dissipated_total"] = d_total;
+    c.scalars["broken_count"] = static_cast<double>(broken_count);
+    c.scalars["dt_current"] = dt_current;
+    c.scalars["level"] = level;
+    c.scalars["successes_at_level"] = successes_at_level;
+    return c;
+  }
+
+  /// Restores a checkpoint in the serial schema (written by a serial or a distributed run
+  /// of this scene and model) on every rank: the global arrays are scattered to the owned
+  /// and ghost points (ghosts get their owners' values, as after a refresh), the fracture
+  /// set is rebuilt in its global order. Every rank passes the same `c` (collective);
+  /// errors are detected identically on every rank (global sizes). The Newton states are
+  /// invalidated (newton_* keys of a serial checkpoint are ignored).
+  void restore(const io::CheckpointData& c, const std::string& file) {
+    const Index n_glob = model.points.size();
+    const Index n_bonds = model.family.num_bonds();
+    auto find = [&](const char* name, std::size_t expected) -> const std::vector<double>& {
+      auto it = c.reals.find(name);
+      if (it == c.reals.end() || it->second.size() != expected)
+        throw InputError(file, std::string("/checkpoint/") + name +
+                                   ": missing or of the wrong length for this scene");
+      return it->second;
+    };
+    auto points = [&](const char* name, std::vector<double>& dst, int block) {
+      const auto& g = find(name, static_cast<std::size_t>(n_glob * block));
+      dst.resize(nl * block);
+      for (Index l = 0; l < nl; ++l)
+        for (int k = 0; k < block; ++k) dst[l * block + k] = g[lm.global_point[l] * block + k];
+    };
+    auto bonds = [&](const char* name, std::vector<double>& dst, int block) {
+      const auto& g = find(name, static_cast<std::size_t>(n_bonds * block));
+      dst.resize(nb * block);
+      for (Index b = 0; b < nb; ++b)
+        for (int k = 0; k < block; ++k) dst[b * block + k] = g[lm.global_bond[b] * block + k];
+    };
+    auto scalar = [&](const char* name) {
+      auto it = c.scalars.find(name);
+      if (it == c.scalars.end())
+        throw InputError(file, std::string("/checkpoint: scalar '") + name + "' missing");
+      return it->second;
+    };
+    points("u", u, dim);
+    points("v", v, dim);
+    points("a", a, dim);
+    points("dissipated", dissipated, 1);
+    points("f_ext_n", f_ext_n, dim);
+    points("residual_n", residual_n, dim);
+    {
+      auto it = c.flags.find("broken");
+      if (it == c.flags.end() || it->second.size() != static_cast<std::size_t>(n_bonds))
+        throw InputError(file, "/checkpoint/broken: missing or of the wrong length");
+      for (Index b = 0; b < nb; ++b) broken[b] = it->second[lm.global_bond[b]];
+    }
+    if (fluid) {
+      points("p", p, 1);
+      points("pdot", pdot, 1);
+      points("eps_v", eps_v, 1);
+      points("vdot", vdot, 1);
+      points("source_n", source_n, 1);
+      const auto lag = c.reals.find("volume_lag");
+      if (lag != c.reals.end())
+        for (double l : lag->second)
+          if (l != 0.0)
+            throw InputError(file,
+                             "/checkpoint/volume_lag: a fixed-stress run's checkpoint (that "
+                             "split is not supported by the distributed path)");
+      flow->update_bonds(broken);
+    }
+    if (fracture && !rigid) {
+      bonds("bond_energy", bond_energy, 1);
+      bonds("pair_force", pair_force, dim);
+    }
+    if (!rigid) mech->update_bonds(broken);
+    if (ff) {
+      auto it = c.reals.find("fracture_points");
+      if (it == c.reals.end()) throw InputError(file, "/checkpoint/fracture_points: missing");
+      const auto& fpl = it->second;
+      std::fill(fglobal_flag.begin(), fglobal_flag.end(), 0);
+      fglobal.assign(fpl.size(), 0);
+      for (std::size_t k = 0; k < fpl.size(); ++k) {
+        if (!(fpl[k] >= 0.0 && fpl[k] < static_cast<double>(n_glob)) ||
+            fpl[k] != std::floor(fpl[k]) || fglobal_flag[static_cast<Index>(fpl[k])])
+          throw InputError(file, "/checkpoint/fracture_points: not point indices of this model");
+        fglobal[k] = static_cast<Index>(fpl[k]);
+        fglobal_flag[fglobal[k]] = 1;
+      }
+      const auto& gpf = find("p_f", fpl.size());
+      const auto& gpfdot = find("pdot_f", fpl.size());
+      const auto& gaf = find("aperture_f", fpl.size());
+      ff->update_bonds(broken);
+      apply_fracture_set(true);  // collective: fresh dof maps and flow solver of this set
+      const std::size_t nfl = funknown_global.size();
+      pf.resize(nfl);
+      pfdot.resize(nfl);
+      af.resize(nfl);
+      for (std::size_t f = 0; f < nfl; ++f) {
+        pf[f] = gpf[funknown_global[f]];
+        pfdot[f] = gpfdot[funknown_global[f]];
+        af[f] = gaf[funknown_global[f]];
+      }
+      ff->set_aperture(af);
+      fracture_mass_n = owned_fracture_mass(pf, af);
+      layout.fracture_pressure_unknowns = static_cast<Index>(fglobal.size());
+    }
+    t = scalar("time");
+    step = static_cast<Index>(scalar("step"));
+    w_ext = scalar("external_work");
+    force_peak = scalar("force_peak");
+    e_stored = scalar("stored_energy");
+    e_kin = scalar("kinetic_energy");
+    d_total = scalar("dissipated_total");
+    broken_count = static_cast<Index>(scalar("broken_count"));
+    dt_current = scalar("dt_current");
+    level = static_cast<int>(scalar("level"));
+    successes_at_level = static_cast<int>(scalar("successes_at_level"));
+    if (!inertia && !rigid) freeze_isolated_points();
+    update_mass();
+    if (system) system->bump_version();
+    if (newton) newton->invalidate();
+    if (flow_newton) flow_newton->invalidate();
+    if (x_newton) x_newton->invalidate();
+  }
+
   std::vector<double> damage_local() const {
     std::vector<double> d(nl, 0.0);
     const auto& fam = lm.family;
@@ -1836,10 +2046,6 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
   };
   Index degenerate_reported = s.degenerate_count();
   if (degenerate_reported > 0) warn_degenerate(degenerate_reported);
-  if (scene.output.checkpoint_minutes > 0)
-    obs.on_warning(
-        "distributed run: no periodic checkpoint is written (output.checkpoint_minutes "
-        "is ignored; docs/parallel.md)");
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
@@ -1850,19 +2056,58 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
                                      " steps (more than 1e10): check the units"}});
   const Index n_steps = static_cast<Index>(std::llround(steps_real));
   s.dt_current = dt_nominal;
-  if (!options.output_path.empty()) {
+  if (options.restart) {
+    // simulation.cpp's restart: every rank reads the checkpoint (the same file, so a bad
+    // one fails identically everywhere) and takes its part; rank 0 keeps the history and
+    // continues the file.
+    if (options.output_path.empty()) throw Error("restart needs the results file");
+    io::CheckpointData c;
+    io::History old;
+    {
+      io::ResultsReader previous(options.output_path);
+      c = previous.checkpoint();
+      if (root) old = previous.history();
+    }
+    s.restore(c, options.output_path);
+    MPI_Barrier(PETSC_COMM_WORLD);  // every rank has closed the file before rank 0 copies it
+    on_root([&] {
+      for (const auto& name : history.scalar_names) {
+        auto it = old.scalars.find(name);
+        if (it == old.scalars.end())
+          throw InputError(options.output_path,
+                           "/history/" + name + ": missing; was the file written by this scene?");
+        history.scalars[name] = it->second;
+      }
+      for (auto& [set, col] : history.reactions) {
+        auto it = old.reactions.find(set);
+        if (it == old.reactions.end())
+          throw InputError(options.output_path, "/history/reaction/" + set + ": missing");
+        col = it->second;
+      }
+      writer = io::ResultsWriter::resume(options.output_path, s.step);
+    });
+    obs.on_warning("restarting from the checkpoint at step " + std::to_string(s.step) +
+                   " (t = " + std::to_string(s.t) + " s)");
+  } else if (!options.output_path.empty()) {
     on_root([&] {
       writer = std::make_unique<io::ResultsWriter>(options.output_path, s.model,
                                                    io::resolved_scene_yaml(scene));
     });
     write_output(0);
   }
-  auto close_partial = [&] {
-    if (writer) on_root([&] { writer->close(history); });
-  };
   double& dt = s.dt_current;
   int& level = s.level;
   int& successes_at_level = s.successes_at_level;
+  // Checkpoints (simulation.cpp's triggers): the state is gathered on every rank in the
+  // serial order, rank 0 writes it atomically (ResultsWriter::checkpoint). Collective.
+  const bool writes = !options.output_path.empty();
+  auto last_checkpoint = Clock::now();
+  auto checkpoint = [&](const std::string& note) {
+    if (!writes) return;
+    const auto data = s.make_checkpoint(note);
+    on_root([&] { writer->checkpoint(history, data); });
+    last_checkpoint = Clock::now();
+  };
   while (s.step < n_steps) {
     const double t_next_grid = std::min(t_end, static_cast<double>(s.step + 1) * dt_nominal);
     const double dt_try = std::min(dt, t_next_grid - s.t);
@@ -1874,11 +2119,13 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
         std::ostringstream os;
         os << "step " << s.step + 1 << " failed after " << scene.time.max_cutbacks
            << " cut-backs (smallest dt = " << dt_try << "): " << why;
-        close_partial();
-        throw NumericalError(os.str() + "\nresults up to t = " + std::to_string(s.t) +
-                             " s written to " +
+        const std::string report = os.str();
+        --level;
+        checkpoint("failure: " + report);
+        throw NumericalError(report + "\nlast good state (t = " + std::to_string(s.t) +
+                             " s) written to " +
                              (options.output_path.empty() ? "<none>" : options.output_path) +
-                             " (distributed runs write no checkpoint)");
+                             " (/checkpoint; --restart continues from it)");
       }
       dt = dt_try * 0.5;
       successes_at_level = 0;
@@ -1942,14 +2189,26 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
     // A stop request on any rank stops every rank at the same step.
     const double stop = options.stop && options.stop->load() ? 1.0 : 0.0;
     if (max_all(stop) > 0) {
-      close_partial();
-      throw simulation::Interrupted(
-          "interrupted at step " + std::to_string(s.step) + " (t = " + std::to_string(s.t) +
-          " s); results so far written to " + options.output_path +
-          " (distributed runs write no checkpoint: --restart is not available)");
+      checkpoint("interrupted");
+      throw simulation::Interrupted("interrupted at step " + std::to_string(s.step) +
+                                    " (t = " + std::to_string(s.t) + " s); checkpoint written to " +
+                                    options.output_path + "; continue with --restart " +
+                                    options.output_path);
     }
+    // The time trigger is rank 0's clock, broadcast: every rank checkpoints at the same step.
+    int due = 0;
+    if (s.step < n_steps && on_grid) {
+      if (scene.output.checkpoint_every > 0 && s.step % scene.output.checkpoint_every == 0) due = 1;
+      if (scene.output.checkpoint_minutes > 0) {
+        int late = root && seconds_since(last_checkpoint) >= 60.0 * scene.output.checkpoint_minutes;
+        MPI_Bcast(&late, 1, MPI_INT, 0, PETSC_COMM_WORLD);
+        due = due || late;
+      }
+    }
+    if (due) checkpoint("periodic");
   }
-  if (writer) on_root([&] { writer->close(history); });
+  // Collective (on_root broadcasts): `writer` exists on rank 0 only.
+  if (writes) on_root([&] { writer->close(history); });
   summary.end_time = s.t;
   summary.broken_bonds = s.broken_count;
   summary.wall_seconds = seconds_since(t_start);

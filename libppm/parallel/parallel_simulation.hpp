@@ -17,8 +17,9 @@
 // conditions), flow on a rigid skeleton (saturated or unsaturated, pressure and flux
 // conditions) and coupled flow-deformation with the undrained (default) or drained split,
 // with fracture flow (a global fracture numbering in the serial order, the flow unknown
-// [p; p_f] over one PETSc matrix). Not supported: the fixed_stress split, pcg_bond,
-// checkpoints and --restart.
+// [p; p_f] over one PETSc matrix), checkpoints and --restart (the serial /checkpoint
+// schema, gathered to rank 0 in the serial order: a checkpoint restarts on any number of
+// ranks, serially too). Not supported: the fixed_stress split, pcg_bond.
 #pragma once
 
 #include <memory>
@@ -32,8 +33,8 @@
 
 namespace ppm::parallel {
 
-/// Throws InputError (exit 2) naming the scene key (or "--restart") of the first feature
-/// the distributed path does not support.
+/// Throws InputError (exit 2) naming the scene key of the first feature the distributed
+/// path does not support (`restart` is accepted: --restart is supported).
 void check_supported(const io::Scene& scene, bool restart);
 
 /// What this rank holds and exchanges.
@@ -61,8 +62,10 @@ class ParallelSimulation {
   /// One step (collective); false with `why` when Newton failed (state unchanged).
   bool advance(double dt, std::string* why = nullptr);
   /// The time loop of simulation::Simulation::run (same cut-back controller, history and
-  /// output steps); rank 0 writes options.output_path. restart is refused; no checkpoint
-  /// is written (a failed or interrupted run closes the file with the steps so far).
+  /// output steps); rank 0 writes options.output_path. Checkpoints as the serial run
+  /// (output.checkpoint_every, output.checkpoint_minutes on rank 0's clock, a stop request,
+  /// the last good state of a failed step) in the serial schema; options.restart continues
+  /// from the checkpoint in options.output_path (written by any number of ranks).
   simulation::RunSummary run(const simulation::RunOptions& options);
 
   // Gathered state in the serial numbering, on every rank (collective calls).

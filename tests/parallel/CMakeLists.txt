@@ -13,10 +13,21 @@ target_compile_definitions(test_parallel PRIVATE PPM_SOURCE_DIR="${PROJECT_SOURC
 foreach(np 1 2)
   add_test(NAME parallel.serial_equivalence.np${np}
            COMMAND ${PPM_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${np} ${PPM_MPIEXEC_PREFLAGS}
-                   $<TARGET_FILE:test_parallel>)
+                   $<TARGET_FILE:test_parallel> --gtest_filter=-ParallelRestart.*)
   set_tests_properties(parallel.serial_equivalence.np${np} PROPERTIES
                        LABELS "regression;mpi" TIMEOUT 180 RUN_SERIAL TRUE
                        ENVIRONMENT "OMP_NUM_THREADS=1")
+endforeach()
+
+# Checkpoints and --restart of distributed runs (ParallelRestart.*): interrupted and
+# restarted on 2 ranks against the uninterrupted run, restarted serially and from a
+# serial checkpoint; periodic checkpoints (checkpoint_every, checkpoint_minutes).
+foreach(np 1 2)
+  add_test(NAME parallel.restart.np${np}
+           COMMAND ${PPM_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${np} ${PPM_MPIEXEC_PREFLAGS}
+                   $<TARGET_FILE:test_parallel> --gtest_filter=ParallelRestart.*)
+  set_tests_properties(parallel.restart.np${np} PROPERTIES LABELS "regression;mpi" TIMEOUT 240
+                       RUN_SERIAL TRUE ENVIRONMENT "OMP_NUM_THREADS=1")
 endforeach()
 
 # ppm-solve under mpirun: the results file against the serial run's.

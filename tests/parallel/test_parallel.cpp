@@ -10,9 +10,11 @@
 #include <petscsys.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <utility>
@@ -530,8 +532,16 @@ TEST(Parallel, UnsaturatedCoupledMatchesSerial) {
 }  // namespace
 
 /// Compares two results files (schema and values); returns the problems found.
-std::vector<std::string> compare_results(const std::string& a, const std::string& b) {
+/// tol: relative (max |a - b| / max |a|) on fields, history columns and reactions;
+/// worst (optional): the largest relative difference met.
+std::vector<std::string> compare_results(const std::string& a, const std::string& b,
+                                         double tol = kTol, double* worst = nullptr) {
   std::vector<std::string> bad;
+  double worst_seen = 0.0;
+  auto differs = [&](double d) {
+    worst_seen = std::max(worst_seen, d);
+    return d > tol;
+  };
   io::ResultsReader ra(a), rb(b);
   if (ra.steps() != rb.steps()) bad.push_back("different output steps");
   if (ra.model().points.size() != rb.model().points.size()) bad.push_back("different models");
@@ -545,7 +555,7 @@ std::vector<std::string> compare_results(const std::string& a, const std::string
     for (const auto& [name, f] : sa.fields) {
       const auto it = sb.fields.find(name);
       if (it == sb.fields.end() || it->second.columns != f.columns ||
-          rel_diff(f.values, it->second.values) > kTol ||
+          differs(rel_diff(f.values, it->second.values)) ||
           fracture_set_difference(f.values, it->second.values) != 0)  // NaN where p_f is none
         bad.push_back("step " + std::to_string(s) + ": field " + name);
     }
@@ -555,12 +565,13 @@ std::vector<std::string> compare_results(const std::string& a, const std::string
   for (const char* col : {"time", "dt", "broken_bonds", "external_work", "stored_energy",
                           "dissipated_energy_total", "newton_iterations_mech"}) {
     if (!ha.scalars.count(col) || !hb.scalars.count(col)) continue;
-    if (rel_diff(ha.scalars.at(col), hb.scalars.at(col)) > kTol)
+    if (differs(rel_diff(ha.scalars.at(col), hb.scalars.at(col))))
       bad.push_back(std::string("history ") + col);
   }
   for (const auto& [set, col] : ha.reactions)
-    if (!hb.reactions.count(set) || rel_diff(col, hb.reactions.at(set)) > kTol)
+    if (!hb.reactions.count(set) || differs(rel_diff(col, hb.reactions.at(set))))
       bad.push_back("history reaction " + set);
+  if (worst) *worst = worst_seen;
   return bad;
 }
 
@@ -595,6 +606,228 @@ TEST(Parallel, ResultsFileHasTheSerialSchema) {
   MPI_Barrier(PETSC_COMM_WORLD);
 }
 
+/// Asks the run to stop once step `at` is done (rank 0's observer; the distributed run
+/// reduces the request over the ranks, so every rank stops at the same step).
+class StopAfter final : public simulation::Observer {
+ public:
+  StopAfter(std::atomic<bool>& flag, Index at) : flag_(flag), at_(at) {}
+  void on_step(const simulation::StepReport& r, double) override {
+    if (r.step >= at_) flag_ = true;
+  }
+
+ private:
+  std::atomic<bool>& flag_;
+  Index at_;
+};
+
+std::string scene_file(const std::string& name) {
+  return std::string(PPM_SOURCE_DIR) + "/tests/parallel/" + name;
+}
+
+/// A run of `scene` on all ranks (distributed) or on rank 0 only (serial), stopped after
+/// step `stop_at` (0: to the end) or continued from the checkpoint in `path` (restart).
+/// Returns whether it was interrupted.
+bool run_case(const io::Scene& scene, const io::Model& model, const std::string& path,
+              bool distributed, Index stop_at, bool restart) {
+  std::atomic<bool> stop{false};
+  StopAfter obs(stop, stop_at);
+  simulation::RunOptions ro;
+  ro.output_path = path;
+  ro.restart = restart;
+  if (stop_at > 0) {
+    ro.stop = &stop;
+    ro.observer = &obs;
+  }
+  bool interrupted = false;
+  try {
+    if (distributed) {
+      ParallelSimulation par(scene, model);
+      try {
+        par.run(ro);
+      } catch (const simulation::Interrupted&) {
+        interrupted = true;
+      }
+    } else if (rank() == 0) {
+      simulation::Simulation serial(scene, model);
+      try {
+        serial.run(ro);
+      } catch (const simulation::Interrupted&) {
+        interrupted = true;
+      }
+    }
+  } catch (const std::exception& e) {
+    // Reported on every rank (only rank 0 prints gtest's failures).
+    std::cerr << "rank " << rank() << ": " << path << ": " << e.what() << "\n";
+    ADD_FAILURE() << e.what();
+  }
+  MPI_Barrier(PETSC_COMM_WORLD);
+  return interrupted;
+}
+
+TEST(ParallelRestart, InterruptedAndRestartedRunEqualsTheUninterruptedOne) {
+  // Issue 10 / issue 9 under MPI: a distributed run stopped after step k (the SIGINT /
+  // SIGTERM path: checkpoint "interrupted", gathered to rank 0 in the serial schema) and
+  // continued with restart equals the uninterrupted distributed run on the same ranks:
+  // fields, broken bonds, history columns and reactions, to `tol`. The Newton's kept
+  // factorizations are not stored (the serial schema's newton_*_matrix): the restarted
+  // run refactorizes at its first step. Where the kept matrix is the current one (the dry
+  // cracking plate: the version changes with every bond update) that is the same MUMPS
+  // solve, measured bitwise (0; tolerance 1e-12). With water the uninterrupted flow Newton
+  // keeps a factorization from an earlier step (the saturated flow tangent's version moves
+  // only with dt), the restarted one factorizes the current tangent: both converge to the
+  // Newton tolerance (rtol 1e-11), measured 1.08e-9 in p on the coupled plate (tolerance
+  // 1e-8). The crack with fracture flow (fracture set, p_f, pdot_f, apertures in the global
+  // order) runs 3 steps: at t = 4 s that crack nearly splits the plate and perturbations of
+  // 1e-13 (MUMPS on 2 ranks is not bitwise reproducible there) change which bonds break.
+  // The checkpoint equals the serial run's at the same step (1e-9, key by key), restarts
+  // serially (rank 0) and a serial checkpoint restarts distributed, both agreeing with the
+  // distributed run to the same tolerances.
+  struct Case {
+    const char* file;
+    Index stop_at;
+    double tol;
+  };
+  const std::string dir =
+      std::string(PPM_BINARY_DIR) + "/tests/parallel/restart_np" + std::to_string(size()) + "_";
+  for (const Case c : {Case{"crack_plate.yaml", 5, 1e-12}, Case{"coupled_plate.yaml", 3, 1e-8},
+                       Case{"fracture_plate.yaml", 1, 1e-8}}) {
+    SCOPED_TRACE(c.file);
+    auto scene = io::load_scene(scene_file(c.file));
+    if (std::string(c.file) == "fracture_plate.yaml") {
+      scene.time.end = 3.0;
+      scene.output.every = 1;
+    }
+    const auto model = simulation::build_model(scene);
+    const std::string base = dir + std::string(c.file).substr(0, std::string(c.file).find('.'));
+    const std::string full = base + "_full.h5", run = base + "_run.h5",
+                      copy = base + "_serial_restart.h5", ser = base + "_serial_ckpt.h5";
+    for (const auto& f : {full, run, copy, ser}) std::remove(f.c_str());
+    MPI_Barrier(PETSC_COMM_WORLD);
+    EXPECT_FALSE(run_case(scene, model, full, true, 0, false));
+    ASSERT_TRUE(run_case(scene, model, run, true, c.stop_at, false)) << "not interrupted";
+    if (rank() == 0) {
+      io::ResultsReader r(run);
+      EXPECT_TRUE(r.has_checkpoint());
+      if (r.has_checkpoint()) {
+        const auto ck = r.checkpoint();
+        EXPECT_EQ(ck.note, "interrupted");
+        EXPECT_EQ(ck.scalars.at("step"), static_cast<double>(c.stop_at));
+        EXPECT_EQ(ck.reals.count("newton_mech_matrix"), 0u);
+      }
+      std::filesystem::copy_file(run, copy, std::filesystem::copy_options::overwrite_existing);
+    }
+    MPI_Barrier(PETSC_COMM_WORLD);
+    // The serial run's checkpoint at the same step: the same content (the distributed one
+    // lacks only the serial Newton's kept matrices).
+    const bool serial_interrupted = run_case(scene, model, ser, false, c.stop_at, false);
+    if (rank() == 0) {
+      EXPECT_TRUE(serial_interrupted);
+      const auto cp = io::ResultsReader(run).checkpoint();
+      const auto cs = io::ResultsReader(ser).checkpoint();
+      for (const auto& [name, v] : cp.reals) {
+        const auto it = cs.reals.find(name);
+        if (it == cs.reals.end()) {
+          ADD_FAILURE() << "/checkpoint/" << name << " not in the serial checkpoint";
+          continue;
+        }
+        EXPECT_LE(rel_diff(it->second, v), kTol) << "/checkpoint/" << name;
+      }
+      for (const auto& [name, v] : cs.reals)
+        if (name.rfind("newton_", 0) != 0) EXPECT_EQ(cp.reals.count(name), 1u) << name;
+      EXPECT_EQ(cp.flags.at("broken"), cs.flags.at("broken"));
+      for (const auto& [name, v] : cs.scalars)
+        if (name.rfind("newton_", 0) != 0)
+          EXPECT_NEAR(cp.scalars.at(name), v, kTol * std::max(1.0, std::abs(v))) << name;
+    }
+    MPI_Barrier(PETSC_COMM_WORLD);
+    EXPECT_FALSE(run_case(scene, model, run, true, 0, true));
+    if (rank() == 0) {
+      double worst = -1.0;
+      const auto bad = compare_results(full, run, c.tol, &worst);
+      for (const auto& b : bad) ADD_FAILURE() << "restarted distributed run: " << b;
+      std::cout << "  " << c.file << ": restarted (np " << size()
+                << ") vs uninterrupted, max rel diff = " << worst << "\n";
+      EXPECT_EQ(io::ResultsReader(run).has_checkpoint(), false);
+      EXPECT_EQ(io::ResultsReader(run).history().rows(), io::ResultsReader(full).history().rows());
+    }
+    // The distributed checkpoint restarted serially.
+    EXPECT_FALSE(run_case(scene, model, copy, false, 0, true));
+    if (rank() == 0) {
+      double worst = -1.0;
+      const auto bad = compare_results(full, copy, c.tol, &worst);
+      for (const auto& b : bad)
+        ADD_FAILURE() << "serial restart of the distributed checkpoint: " << b;
+      std::cout << "  " << c.file << ": serial restart of the np " << size()
+                << " checkpoint vs distributed run, max rel diff = " << worst << "\n";
+    }
+    // A serial checkpoint restarted distributed.
+    EXPECT_FALSE(run_case(scene, model, ser, true, 0, true));
+    if (rank() == 0) {
+      double worst = -1.0;
+      const auto bad = compare_results(full, ser, c.tol, &worst);
+      for (const auto& b : bad)
+        ADD_FAILURE() << "distributed restart of a serial checkpoint: " << b;
+      std::cout << "  " << c.file << ": np " << size()
+                << " restart of a serial checkpoint vs distributed run, max rel diff = " << worst
+                << "\n";
+    }
+    MPI_Barrier(PETSC_COMM_WORLD);
+  }
+}
+
+TEST(ParallelRestart, PeriodicCheckpointsAndTheTimeTrigger) {
+  // output.checkpoint_every: 3 writes the checkpoint at steps 3, 6, 9 (read back by rank 0
+  // while the run goes on: the file at the path is complete after each checkpoint);
+  // checkpoint_minutes: 1e-9 (every step, rank 0's clock broadcast) as well.
+  for (const std::string trigger : {"checkpoint_every: 3", "checkpoint_minutes: 1.0e-9"}) {
+    SCOPED_TRACE(trigger);
+    std::string text = crack_scene();
+    text.replace(text.find("checkpoint_minutes: 0"), 21, trigger);
+    const auto scene = io::parse_scene_text(text, "periodic.yaml");
+    const auto model = simulation::build_model(scene);
+    const std::string path = std::string(PPM_BINARY_DIR) + "/tests/parallel/periodic_np" +
+                             std::to_string(size()) + ".h5";
+    std::remove(path.c_str());
+    MPI_Barrier(PETSC_COMM_WORLD);
+    const bool every = trigger.find("every") != std::string::npos;
+    class Probe final : public simulation::Observer {
+     public:
+      Probe(std::string p, bool e) : path(std::move(p)), every(e) {}
+      // Never throws (rank 0 only: an exception here would leave the other ranks waiting).
+      void on_step(const simulation::StepReport& r, double) override {
+        const Index expected = every ? (r.step - 1) / 3 * 3 : r.step - 1;
+        if (expected <= 0) return;
+        try {
+          io::ResultsReader rd(path);
+          EXPECT_TRUE(rd.has_checkpoint()) << "at step " << r.step;
+          if (!rd.has_checkpoint()) return;
+          const auto ck = rd.checkpoint();
+          EXPECT_EQ(ck.scalars.at("step"), static_cast<double>(expected)) << "at step " << r.step;
+          EXPECT_EQ(ck.note, "periodic");
+          ++probes;
+        } catch (const std::exception& e) {
+          ADD_FAILURE() << "at step " << r.step << ": " << e.what();
+        }
+      }
+      std::string path;
+      bool every;
+      int probes = 0;
+    } probe(path, every);
+    {
+      ParallelSimulation par(scene, model);
+      simulation::RunOptions ro;
+      ro.output_path = path;
+      ro.observer = &probe;
+      par.run(ro);
+    }
+    if (rank() == 0) {
+      EXPECT_GE(probe.probes, every ? 9 : 10);                 // steps 4..12 / 2..12 (12 steps)
+      EXPECT_FALSE(io::ResultsReader(path).has_checkpoint());  // close() removes it
+    }
+    MPI_Barrier(PETSC_COMM_WORLD);
+  }
+}
+
 TEST(Parallel, UnsupportedFeaturesAreRefusedNamingTheKey) {
   std::string material = test::elastic_material();
   material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.3");
@@ -615,12 +848,7 @@ TEST(Parallel, UnsupportedFeaturesAreRefusedNamingTheKey) {
     EXPECT_EQ(e.exit_code(), ExitCode::bad_input);
   }
   const auto dry = io::parse_scene_text(elastic_scene(), "elastic.yaml");
-  try {
-    check_supported(dry, true);
-    ADD_FAILURE() << "--restart must be refused";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.diagnostics()[0].key, "--restart");
-  }
+  EXPECT_NO_THROW(check_supported(dry, true));  // --restart is supported (ParallelRestart)
   EXPECT_NO_THROW(check_supported(dry, false));
   // solver.preconditioner needs a Krylov solver (scene validation, exit 2).
   std::string direct = elastic_scene();
