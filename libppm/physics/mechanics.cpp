@@ -34,6 +34,16 @@
 //    Its water force uses the isotropic shape tensor K = (m0/dim) 1, m0 = sum over all
 //    bonds of omega |xi|^2 V_j (30). Ordinary points keep the LPS law (finite for any
 //    m_v > 0) and only their water force takes that fallback.
+//  * Hanging point (deviation from design §6.1): its unbroken bonds do not span every
+//    direction, i.e. fewer than dim unbroken bonds or lambda_min(K_unbroken) <= 1e-10
+//    lambda_max (collinear / coplanar bonds; kHangingRcond, kept apart from the looser
+//    shape_rcond_min), whatever the material model. Such a point is a mechanism (its
+//    springs have no stiffness across the bonds), so it carries no water force: S T_w = 0
+//    on every bond b = (i -> j) where i or j is hanging, in both directions of the pair,
+//    for the bulk load S p and the fracture load S_f p_f alike (a grain surrounded by
+//    water feels no net force). hw_i then sums only the bonds that carry water, and the
+//    neo-Hookean W' term, the undrained coupling and the fracture-load tangent skip those
+//    pairs. A scene without hanging points is unchanged bitwise.
 //  * f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>), gathered per point (pass 2) from the
 //    per-point kinematics of pass 1; the tangent is assembled by rows the same way.
 //  * Undrained coupling (WaterLoad::d_saturation_pressure_d_volumetric_strain, design
@@ -63,6 +73,12 @@ namespace ppm::physics {
 namespace {
 
 enum class Kind : std::uint8_t { small, neo_hookean, ordinary, spring };
+
+/// lambda_min / lambda_max of the unbroken shape tensor at or below which a point's
+/// unbroken bonds count as not spanning every direction (a hanging point; header comment).
+/// Rank-deficient tensors (collinear or coplanar bonds) give round-off, ~1e-16; kept apart
+/// from the (looser) MechanicsOptions::shape_rcond_min of the spring fallback.
+constexpr double kHangingRcond = 1e-10;
 
 /// Per-material constants resolved once.
 struct MaterialConstants {
@@ -230,6 +246,10 @@ struct Mechanics::Impl {
   std::vector<double> spring_k;        ///< [n] k_i
   std::vector<Kind> kind;              ///< [n]
   std::vector<std::uint8_t> shape_ok;  ///< [n]
+  /// [n] unbroken bonds do not span every direction (header comment): no water force on
+  /// any bond of the point, in either direction of the pair.
+  std::vector<std::uint8_t> hanging;
+  bool any_hanging = false;
   DegeneratePoints degenerate;
 
   // Per-call scratch (allocated once; makes concurrent calls on one object unsafe).
@@ -304,6 +324,12 @@ struct Mechanics::Impl {
     for (int c = 0; c < D; ++c) out[c] *= omega[b];
   }
   void build_pattern() const;
+
+  /// The water force (bulk and fracture) acts on bond b = (k -> l) in both directions of
+  /// the pair: false where k or l is hanging.
+  bool water_on(Index k, Index b) const {
+    return !any_hanging || !(hanging[k] || hanging[fam.neighbors[b]]);
+  }
 
   double ordinary_t(Index k, Index b, double e) const {
     const MaterialConstants& m = mats[mat_of[k]];
@@ -421,6 +447,7 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
   spring_k.assign(n, 0.0);
   kind.assign(n, Kind::small);
   shape_ok.assign(n, 0);
+  hanging.assign(n, 0);
   fm.assign(n * d2, 0.0);
   pm.assign(n * d2, 0.0);
   wt.assign(n * d2, 0.0);
@@ -462,14 +489,17 @@ void Mechanics::Impl::update_point(Index i) {
     ++unbroken;
   }
   bool ok = unbroken >= D;
+  bool spans = ok;
   if (ok) {
     Eigen::SelfAdjointEigenSolver<Mat> es;
     es.computeDirect(k, Eigen::EigenvaluesOnly);
     const double lmax = es.eigenvalues()(D - 1);
     const double lmin = es.eigenvalues()(0);
     ok = lmax > 0.0 && std::isfinite(lmax) && lmin >= opt.shape_rcond_min * lmax;
+    spans = lmax > 0.0 && std::isfinite(lmax) && lmin > kHangingRcond * lmax;
   }
   shape_ok[i] = ok ? 1 : 0;
+  hanging[i] = spans ? 0 : 1;
   double* ki = kinv.data() + i * D * D;
   double* kw = kinv_w.data() + i * D * D;
   if (ok) {
@@ -527,8 +557,36 @@ void Mechanics::Impl::update_all() {
     }
   }
   degenerate.points.clear();
+  any_hanging = false;
   for (Index i = 0; i < n; ++i) {
     if (!shape_ok[i]) degenerate.points.push_back(i);
+    any_hanging = any_hanging || hanging[i];
+  }
+  // hw without the bonds that carry no water force (0 at a hanging point); the points
+  // with no hanging neighbour keep update_point's value bitwise.
+  if (!any_hanging) return;
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double* hwi = hw.data() + i * dim;
+    if (hanging[i]) {
+      std::fill(hwi, hwi + dim, 0.0);
+      continue;
+    }
+    bool cut = false;
+    for (Index b = fam.begin(i); b < fam.end(i) && !cut; ++b) cut = hanging[fam.neighbors[b]];
+    if (!cut) continue;
+    double raw[3] = {0.0, 0.0, 0.0};
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (hanging[fam.neighbors[b]]) continue;
+      const double wv = omega[b] * pts.volume[fam.neighbors[b]];
+      for (int a = 0; a < dim; ++a) raw[a] += wv * xi[b * dim + a];
+    }
+    const double* kw = kinv_w.data() + i * dim * dim;
+    for (int a = 0; a < dim; ++a) {
+      double v = 0.0;
+      for (int c = 0; c < dim; ++c) v += kw[a * dim + c] * raw[c];
+      hwi[a] = v;
+    }
   }
 }
 
@@ -691,7 +749,9 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
                                  double* tw) const {
   const double* x = xi.data() + b * D;
   const double rw = (1.0 - broken[b]) * omega[b];
-  const double spk = (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k] : sp[k];
+  const double spk = !water_on(k, b)       ? 0.0
+                     : (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k]
+                                           : sp[k];
   switch (kind[k]) {
     case Kind::small:
     case Kind::neo_hookean: {
@@ -991,7 +1051,8 @@ void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf
   switch (kind[j]) {
     case Kind::small:
     case Kind::neo_hookean: {
-      if (rw == 0.0 && !has_aw[j]) return;
+      const bool water = has_aw[j] && water_on(j, r);
+      if (rw == 0.0 && !water) return;
       const double* a = am.data() + j * D2 * D2;
       double av[D];
       matvec<D>(kinv.data() + j * D2, xr, av);
@@ -1003,7 +1064,7 @@ void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf
             for (int p = 0; p < D; ++p) v += a[((x * D + p) * D + q) * D + s] * av[p];
             bt[(x * D + q) * D + s] = fac * rw * v;
           }
-      if (has_aw[j]) {
+      if (water) {
         const double* aw = awm.data() + j * D2 * D2;
         const double c = fac * omega[r];
         for (int x = 0; x < D; ++x)
@@ -1113,14 +1174,15 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
     }
   };
   const double vi = vol[i];
-  if (shape_ok[i] && dsp[i] != 0.0) {
+  if (shape_ok[i] && dsp[i] != 0.0 && !(any_hanging && hanging[i])) {
     double v[D];
     if (fbond) {
-      // hw_i without the fracture bonds (their water force does not depend on eps_v).
+      // hw_i without the fracture bonds (their water force does not depend on eps_v);
+      // hw_i already lacks the bonds to hanging neighbours.
       double raw[D], hwe[D];
       for (int x = 0; x < D; ++x) raw[x] = 0.0;
       for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-        if (!fbond[b]) continue;
+        if (!fbond[b] || !water_on(i, b)) continue;
         const double wv = omega[b] * vol[fam.neighbors[b]];
         for (int x = 0; x < D; ++x) raw[x] += wv * xi[b * D + x];
       }
@@ -1135,7 +1197,7 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
   }
   for (Index b = fam.begin(i); b < fam.end(i); ++b) {
     const Index j = fam.neighbors[b];
-    if (!shape_ok[j] || dsp[j] == 0.0) continue;
+    if (!shape_ok[j] || dsp[j] == 0.0 || !water_on(i, b)) continue;
     const Index r = fam.reverse[b];
     if (fbond && fbond[r]) continue;
     double a[D], v[D];
@@ -1180,6 +1242,7 @@ void Mechanics::Impl::fracture_tangent(Index i, double* buf, const Index* slot_o
   for (Index b = fam.begin(i); b < fam.end(i); ++b) {
     const Index j = fam.neighbors[b];
     const Index r = fam.reverse[b];
+    if (!water_on(i, b)) continue;  // no water force either way on the pair
     if (fbond[b]) {
       // Own bond: + V_i V_j tw_i<b> q, q of i (flag 1) or of j (flag 2).
       const Index k = fbond[b] == 2 ? j : i;

@@ -21,9 +21,6 @@ string(REPLACE "${top_bc}" "${top_bc}\n  - {set: mouth, fracture_pressure: \"2.0
                "${text}")
 string(REPLACE "fracture_force: paper}" "fracture_force: paper, fracture_predictor: explicit}"
                text "${text}")
-# 3 steps: at t = 4 s this crack nearly splits the plate and the 2-rank MUMPS ordering alone
-# moves the displacement by 1.1e-9 relative (1 rank agrees with the serial run).
-string(REPLACE "time: {end: 4, step: 1}" "time: {end: 3, step: 1}" text "${text}")
 file(WRITE ${WORK}/fracture_injection.yaml "${injected}")
 file(WRITE ${WORK}/fracture_explicit.yaml "${text}")
 if(NOT injected MATCHES "fracture_injection" OR NOT text MATCHES "fracture_pressure: "

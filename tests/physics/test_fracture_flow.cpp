@@ -3,7 +3,8 @@
 // fracture tangent against central differences (leak-off in both directions, gravity,
 // unsaturated, new fracture points), pairwise cancellation and the water balance, the
 // cubic law of a pre-cut crack with a prescribed opening along a lattice axis and at 30
-// degrees, and the fracture water force in the mechanics kernel.
+// degrees, the fracture water force in the mechanics kernel, and no water force at
+// hanging points (unbroken bonds not spanning every direction).
 #include <gtest/gtest.h>
 
 #include <Eigen/Sparse>
@@ -868,6 +869,188 @@ TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences2D) {
 TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
   check_fracture_load_tangent(3, false);
   check_fracture_load_tangent(3, true);
+}
+
+// ---------------------------------------------------------------------------------------
+// (9) Hanging points (mechanics.cpp header comment): a point whose unbroken bonds do not
+// span every direction (2D: only collinear bonds left; 3D: only coplanar ones; plus a
+// point with one bond and one with none) carries no water force, bulk or fracture, in
+// either direction of its pairs: its residual is the dry (spring) one bitwise, and the
+// tangent with the undrained-coupling slope and the fracture-load slope matches central
+// differences of the force with sp(eps_v(u)) and q(a(u)).
+
+void break_pair(const Family& f, std::vector<std::uint8_t>& broken, Index b) {
+  broken[b] = 1;
+  broken[f.reverse[b]] = 1;
+}
+
+/// `neo`: the neo-Hookean model (water factor W = J F^-T and its slope), bulk load only
+/// (tangent() refuses fracture-flagged bonds at neo-Hookean points).
+void check_hanging_points(int dim, bool crossing, bool neo = false) {
+  const double d = 0.01;
+  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+  if (dim == 2) {
+    cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
+  } else {
+    cut_plane(s, 2.5 * d, 1.0);
+  }
+  const Index np = s.points.size(), nd = np * dim, nb = s.family.num_bonds();
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  const FractureFlow ff = make_fracture(s, material(vg, 1e-14));
+  const Index pf = ff.num_fracture_points();
+  ASSERT_GT(pf, 6);
+  // p: a fracture point keeping only its bonds along x (2D, collinear) or in its z plane
+  // (3D, coplanar); q: a fracture point keeping one bond; r: an interior point keeping none.
+  const Family& fam = s.family;
+  const Index p = ff.fracture_points()[pf / 2];
+  const Index q = ff.fracture_points()[pf / 2 + 3];
+  const Index r = dim == 2 ? 7 * 10 + 1 : 5 * 25 + 2 * 5 + 2;
+  std::vector<std::uint8_t> broken = fam.precut;
+  for (Index b = fam.begin(r); b < fam.end(r); ++b) break_pair(fam, broken, b);
+  Index kept = 0;
+  for (Index b = fam.begin(p); b < fam.end(p); ++b) {
+    // y offset (2D) or z offset (3D) of the neighbour.
+    const double off = s.points.x[fam.neighbors[b] * dim + dim - 1] - s.points.x[p * dim + dim - 1];
+    if (std::abs(off) > 1e-12 * d) {
+      break_pair(fam, broken, b);
+    } else if (!broken[b]) {
+      ++kept;
+    }
+  }
+  EXPECT_GE(kept, dim) << "more than dim unbroken bonds, but not spanning";
+  Index one = -1;
+  for (Index b = fam.begin(q); b < fam.end(q); ++b) {
+    if (one < 0 && !broken[b]) {
+      one = b;
+      continue;
+    }
+    break_pair(fam, broken, b);
+  }
+  ASSERT_GE(one, 0);
+  const std::vector<Index> hanging = {p, q, r};
+
+  ppm::material::CorrespondenceElastic ce;
+  ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+  if (neo) ce.strain = ppm::material::StrainMeasure::neo_hookean;
+  ppm::physics::MechanicsOptions mo;
+  mo.horizon = s.delta;
+  mo.family = s.family_options;
+  ppm::physics::Mechanics mech(s.points, s.family, {{ce, {}}}, std::vector<std::int32_t>(np, 0),
+                               mo);
+  mech.update_bonds(broken);
+  std::vector<double> u = opening(s, {4.5 * d, 3.5 * d, 2.5 * d},
+                                  {0.0, dim == 2 ? 1.0 : 0.0, dim == 3 ? 1.0 : 0.0}, 1e-3 * d);
+  const auto du = random_vector(nd, -5e-5 * d, 5e-5 * d, 71);
+  for (Index c = 0; c < nd; ++c) u[c] += du[c];
+  // Loads: bulk sp0 + slope eps_v(u); fracture q(a(u)) of the kept water (as in (8)).
+  std::vector<double> mass(pf), raw(pf);
+  for (Index f = 0; f < pf; ++f) mass[f] = ff.fracture_mass_density(f, -2e4, 0.8e-3 * d);
+  std::vector<double> grad(nb * dim), qf(np, 0.0), dq(np, 0.0);
+  ff.aperture_gradient(grad);
+  const auto sp0 = random_vector(np, -3e4, -1e4, 73);
+  const auto slope = random_vector(np, 1e5, 3e5, 79);
+  std::vector<double> fgrad(np * dim * dim), spu(np);
+  auto load_at = [&](const std::vector<double>& uu) {
+    ff.aperture(uu, raw);
+    for (Index f = 0; f < pf; ++f) {
+      const double a = ff.flow_aperture(raw[f]);
+      const auto res = ff.undrained_fracture(f, {mass[f], 20.0, -1e4, 0.0}, a, -2e4);
+      qf[ff.fracture_points()[f]] = res.load;
+      dq[ff.fracture_points()[f]] = a > raw[f] ? 0.0 : res.d_load_d_aperture;
+    }
+    mech.deformation_gradient(uu, fgrad);
+    for (Index i = 0; i < np; ++i) {
+      double ev = 0.0;
+      for (int a = 0; a < dim; ++a) ev += fgrad[i * dim * dim + a * (dim + 1)] - 1.0;
+      spu[i] = sp0[i] + slope[i] * ev;
+    }
+  };
+  load_at(u);
+  const std::vector<std::uint8_t> no_flags(nb, 0);
+  const auto& flags = neo ? no_flags : crossing ? ff.crossing_load_bonds() : ff.gamma_force();
+  // The test has teeth: the hanging points p and q have flagged bonds with a sloped load.
+  for (const Index k : {p, q}) {
+    Index flagged = 0;
+    for (Index b = fam.begin(k); b < fam.end(k); ++b) flagged += flags[b] != 0;
+    if (!neo) EXPECT_GT(flagged, 0) << "point " << k;
+  }
+  EXPECT_NE(dq[p], 0.0);
+
+  // (a) No water force on any bond of a hanging point; elsewhere there is one.
+  const std::vector<double> spf = spu, qff = qf;
+  const ppm::physics::WaterLoad load{spf, {}, flags, qff};
+  std::vector<double> eff(nb * dim), tot(nb * dim);
+  mech.bond_pair_forces(u, eff);
+  mech.bond_total_pair_forces(u, load, tot);
+  double water_elsewhere = 0.0;
+  for (Index i = 0; i < np; ++i) {
+    const bool h_i = std::find(hanging.begin(), hanging.end(), i) != hanging.end();
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      const bool h_j = std::find(hanging.begin(), hanging.end(), j) != hanging.end();
+      for (int c = 0; c < dim; ++c) {
+        const double w = tot[b * dim + c] - eff[b * dim + c];
+        if (h_i || h_j) {
+          EXPECT_EQ(w, 0.0) << "bond " << i << " -> " << j;
+        } else {
+          water_elsewhere = std::max(water_elsewhere, std::abs(w));
+        }
+      }
+    }
+  }
+  EXPECT_GT(water_elsewhere, 0.0);
+  // (b) The residual of a hanging point is its dry (spring) residual, bitwise.
+  std::vector<double> fwet(nd), fdry(nd);
+  mech.internal_force(u, load, fwet);
+  mech.internal_force(u, ppm::physics::WaterLoad{}, fdry);
+  for (const Index k : hanging)
+    for (int c = 0; c < dim; ++c) EXPECT_EQ(fwet[k * dim + c], fdry[k * dim + c]) << "point " << k;
+  for (int c = 0; c < dim; ++c) EXPECT_EQ(fwet[r * dim + c], 0.0) << "isolated point";
+  EXPECT_NE(fdry[p * dim], 0.0) << "p's springs carry load";
+
+  // (c) Tangent with both slopes against central differences.
+  CsrMatrix k = mech.tangent_pattern();
+  ppm::physics::WaterLoad w{spf, slope, flags, qff};
+  w.d_fracture_saturation_pressure_d_aperture = dq;
+  w.fracture_aperture_gradient = grad;
+  mech.tangent(u, w, k);
+  const auto kd = dense(k);
+  double err = 0.0, kmax = 0.0;
+  for (const double v : kd) kmax = std::max(kmax, std::abs(v));
+  const double h = 1e-7 * d;
+  std::vector<double> fp(nd), fmn(nd), uu = u;
+  for (Index c = 0; c < nd; ++c) {
+    const double v = uu[c];
+    uu[c] = v + h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, flags, qf}, fp);
+    uu[c] = v - h;
+    load_at(uu);
+    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, flags, qf}, fmn);
+    uu[c] = v;
+    for (Index row = 0; row < nd; ++row)
+      err = std::max(err, std::abs((fp[row] - fmn[row]) / (2.0 * h) - kd[row * nd + c]));
+  }
+  EXPECT_LT(err / kmax, 1e-6) << "dim " << dim
+                              << (neo        ? " neo-Hookean"
+                                  : crossing ? " crossing"
+                                             : " gamma_force");
+  ::testing::Test::RecordProperty("hanging_tangent_error_" + std::to_string(dim) + "d" +
+                                      (neo        ? "_neo_hookean"
+                                       : crossing ? "_crossing"
+                                                  : ""),
+                                  sci(err / kmax));
+}
+
+TEST(HangingPointWater, NoWaterForceAndTangentMatchesCentralDifferences2D) {
+  check_hanging_points(2, false);
+  check_hanging_points(2, true);
+  check_hanging_points(2, false, true);
+}
+TEST(HangingPointWater, NoWaterForceAndTangentMatchesCentralDifferences3D) {
+  check_hanging_points(3, false);
+  check_hanging_points(3, true);
+  check_hanging_points(3, false, true);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 // Fracture flow wired into the time loop (issue 4, item 4; design §6.2, §6.3): fracture
 // unknowns appear with fracture points, the water balance (bulk + fracture) of every step
 // closes to the Newton tolerance, a fracture-pressure condition on a pre-cut crack drives
-// water along it, and a run with fracture points restarts bitwise.
+// water along it, a run with fracture points restarts bitwise, and the crossing fracture
+// force runs past the hanging corner points of tests/parallel/fracture_plate.yaml.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -604,6 +605,74 @@ TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithTheImplicitFracturePred
   EXPECT_GT(paper.pf_min, -1.0e7);
   EXPECT_NEAR(static_cast<double>(cap.broken), static_cast<double>(none.broken),
               0.25 * static_cast<double>(none.broken));
+}
+
+// tests/parallel/fracture_plate.yaml (saturated, the crack cut through the left edge) with
+// the crossing fracture force: after t = 3 s the mouth's corner points (x = 0.5 mm,
+// y = 14.5 / 15.5 mm) keep one unbroken bond each, a mechanism. The water force on their
+// bonds (the crack's S_f p_f on the crossing bonds) used to be a load they cannot carry:
+// the mechanical Newton stagnated at t = 4 s through 6 cut-backs. With no water force on the
+// bonds of a hanging point (mechanics.cpp header comment) the run goes on, no cut-back.
+TEST(FractureFlowRun, CrossingFractureForceRunsPastTheMouthsHangingCorners) {
+  const std::string text = R"(ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.03, 0.03]}}
+  spacing: 0.001
+  horizon_ratio: 3
+  cracks:
+    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}
+  sets:
+    bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}
+    top: {box: {min: [-1, 0.02899], max: [2, 2]}}
+materials:
+  rock:
+    model: correspondence_elastic
+    bulk_modulus: 1.0e9
+    shear_modulus: 0.6e9
+    solid_density: 2000
+    porosity: 0.3
+    fluid: {permeability: 1.0e-14}
+    fracture: {energy_release_rate: 2.0}
+physics: {fluid: saturated, fracture_flow: true, fracture_force: crossing}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
+  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}
+time: {end: 5, step: 1}
+solver: {newton: {rtol: 1.0e-11, max_iterations: 30}, factorization: {reuse: exact}}
+output: {every: 5, fields: [displacement], checkpoint_minutes: 0}
+)";
+  const auto scene = io::parse_scene_text(text, "fracture_plate_crossing.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  // The mouth's corner points.
+  std::vector<Index> corners;
+  for (Index i = 0; i < model.points.size(); ++i) {
+    const double x = model.points.x[i * 2], y = model.points.x[i * 2 + 1];
+    if (std::abs(x - 0.0005) < 1e-9 && (std::abs(y - 0.0145) < 1e-9 || std::abs(y - 0.0155) < 1e-9))
+      corners.push_back(i);
+  }
+  ASSERT_EQ(corners.size(), 2u);
+  int newton = 0;
+  for (int k = 1; k <= 5; ++k) {
+    std::string why;
+    ASSERT_TRUE(sim.advance(1.0, &why)) << "step " << k << ": " << why;
+    const auto& rep = sim.last_step();
+    EXPECT_EQ(rep.cutbacks, 0) << "step " << k;
+    EXPECT_LE(rep.newton_iterations, 3) << "step " << k;
+    EXPECT_FALSE(rep.explicit_fracture_load) << "step " << k;
+    newton += rep.newton_iterations;
+    if (k >= 3) {
+      // The corners hang on one bond (the case this test is about).
+      const auto dmg = sim.damage();
+      for (const Index c : corners) EXPECT_GT(dmg[c], 0.9) << "point " << c << ", step " << k;
+    }
+    std::cout << "step " << k << ": Newton " << rep.newton_iterations << ", broken "
+              << rep.broken_bonds << ", water balance " << sim.water_balance_error() << "\n";
+  }
+  EXPECT_DOUBLE_EQ(sim.time(), 5.0);
+  EXPECT_GT(sim.broken_bond_count(), 200) << "the crack grows";
+  std::cout << "mechanical Newton iterations over 5 steps: " << newton << "\n";
 }
 
 }  // namespace
