@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 #include "core/error.hpp"
 
@@ -386,10 +388,23 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
       report.converged = true;
       break;
     }
+    // Round-off floor, as solver::Newton (NewtonOptions::roundoff_rtol): the norms are
+    // global, so every rank decides the same.
+    const std::size_t nres = report.residuals.size();
+    if (options_.roundoff_rtol > 0.0 && nres >= 3 &&
+        nrm <= options_.roundoff_rtol * report.initial_residual &&
+        report.residuals[nres - 1] > 0.9 * report.residuals[nres - 2] &&
+        report.residuals[nres - 2] > 0.9 * report.residuals[nres - 3]) {
+      report.converged = true;
+      report.roundoff = true;
+      break;
+    }
     if (k >= options_.max_iterations) {
-      report.failure = "no convergence in " + std::to_string(options_.max_iterations) +
-                       " iterations (|R| = " + std::to_string(nrm) +
-                       ", |R0| = " + std::to_string(report.initial_residual) + ")";
+      std::ostringstream os;
+      os << std::setprecision(6) << "no convergence in " << options_.max_iterations
+         << " iterations (|R| = " << nrm << ", |R0| = " << report.initial_residual << ", target "
+         << target << ")";
+      report.failure = os.str();
       report.worst_dof = worst(r_, constrained);
       break;
     }

@@ -1073,6 +1073,7 @@ struct ParallelSimulation::Impl {
     DistributedNewton& nt = ff ? *x_newton : *flow_newton;
     auto no = nt.options();
     no.atol = 1e-14 * volume_total;
+    no.roundoff_rtol = 1e-3;  // as simulation.cpp's flow stage
     nt.set_options(no);
     const auto nr = nt.solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
     flow_iterations = nr.iterations;
@@ -1327,6 +1328,7 @@ struct ParallelSimulation::Impl {
     p_new = p_tilde;
     auto no = flow_newton->options();
     no.atol = 1e-14 * volume_total;
+    no.roundoff_rtol = 1e-3;  // as simulation.cpp's flow stage
     flow_newton->set_options(no);
     const auto nr = flow_newton->solve(*flow_system, p_new);
     flow_iterations = nr.iterations;
