@@ -318,4 +318,50 @@ void bond_vector(const Points& points, const FamilyOptions& options, Index i, In
   }
 }
 
+std::vector<std::uint8_t> detached_points(const Family& family,
+                                          std::span<const std::uint8_t> broken,
+                                          std::span<const std::uint8_t> anchored) {
+  const Index n = family.num_points();
+  if (static_cast<Index>(broken.size()) != family.num_bonds() ||
+      static_cast<Index>(anchored.size()) != n)
+    throw InputError("", "detached_points: broken needs one flag per bond, anchored one per point");
+  // Union-find with path halving; the root of a component is its smallest point index
+  // (union by index keeps the result independent of the bond order).
+  std::vector<Index> parent(n);
+  for (Index i = 0; i < n; ++i) parent[i] = i;
+  auto find = [&](Index i) {
+    while (parent[i] != i) {
+      parent[i] = parent[parent[i]];
+      i = parent[i];
+    }
+    return i;
+  };
+  for (Index i = 0; i < n; ++i) {
+    for (Index b = family.begin(i); b < family.end(i); ++b) {
+      if (broken[b]) continue;
+      Index ri = find(i), rj = find(family.neighbors[b]);
+      if (ri == rj) continue;
+      if (rj < ri) std::swap(ri, rj);
+      parent[rj] = ri;
+    }
+  }
+  std::vector<std::uint8_t> held(n, 0);  // per root: the component holds an anchored point
+  std::vector<Index> size(n, 0);         // per root: points in the component
+  bool any_anchor = false;
+  for (Index i = 0; i < n; ++i) {
+    const Index r = find(i);
+    ++size[r];
+    if (anchored[i]) held[r] = 1, any_anchor = true;
+  }
+  if (!any_anchor && n > 0) {
+    Index best = 0;
+    for (Index i = 1; i < n; ++i)
+      if (size[i] > size[best]) best = i;
+    held[best] = 1;
+  }
+  std::vector<std::uint8_t> out(n, 0);
+  for (Index i = 0; i < n; ++i) out[i] = held[find(i)] ? 0 : 1;
+  return out;
+}
+
 }  // namespace ppm::discretization

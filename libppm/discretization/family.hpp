@@ -61,4 +61,16 @@ std::array<std::int64_t, 3> lattice_periods(const Points& points, const FamilyOp
 /// families, and O(1) bond_vector calls.
 FamilyOptions resolved_options(const Points& points, const FamilyOptions& options);
 
+/// Points cut off from every support (a fragment, issue 3): the connected components of
+/// the graph whose edges are the unbroken bonds (i - j joined where bond i -> j is not
+/// broken[b]), and per point 1 where its component holds no anchored point (anchored[i] =
+/// 1: a point with a prescribed displacement component). With no anchored point at all
+/// the largest component (the one with the smallest point index among equals) counts as
+/// anchored, so a body held only by forces keeps its main part. A point with every bond
+/// broken is a component of its own. Deterministic, O(N + bonds) (union-find).
+/// broken: [num_bonds], anchored: [N]; throws InputError on other lengths.
+std::vector<std::uint8_t> detached_points(const Family& family,
+                                          std::span<const std::uint8_t> broken,
+                                          std::span<const std::uint8_t> anchored);
+
 }  // namespace ppm::discretization

@@ -938,6 +938,9 @@ const Schema<PhysicsSpec>& physics_schema() {
       enumeration<PhysicsSpec, FractureForce>(
           "fracture_force", [](auto& p) -> auto& { return p.fracture_force; },
           {{"crossing", FractureForce::crossing}, {"paper", FractureForce::paper}}),
+      enumeration<PhysicsSpec, FlowPredictor>(
+          "flow_predictor", [](auto& p) -> auto& { return p.flow_predictor; },
+          {{"limited", FlowPredictor::limited}, {"paper", FlowPredictor::paper}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);

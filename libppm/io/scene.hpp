@@ -152,13 +152,19 @@ enum class FractureRetentionRule { capillary, paper };
 enum class FracturePredictor { implicit, explicit_rate };
 
 /// Bonds that carry the fracture water force (physics.fracture_force; issue 4):
-/// paper (default) — Gamma_force of design §6.2 (both ends fracture points, the bond
-///   broken): only the crossing bonds between the first rows, 5/34 of the traction at m = 3;
-/// crossing — every broken bond with a fracture-point end (the rows behind the fracture
-///   points take their fracture neighbour's S_f p_f), so a pressurized crack gets 31/34 of
-///   its pressure's traction at m = 3 (Sneddon within ~20 %). Not yet the default: example
-///   2's smoke run stalls with it at t = 4 s (docs/numerics.md).
+/// crossing (default) — every broken bond with a fracture-point end (the rows behind the
+///   fracture points take their fracture neighbour's S_f p_f), so a pressurized crack gets
+///   31/34 of its pressure's traction at m = 3 (Sneddon within ~20 %);
+/// paper — Gamma_force of design §6.2 (both ends fracture points, the bond broken): only
+///   the crossing bonds between the first rows, 5/34 of the traction at m = 3.
 enum class FractureForce { crossing, paper };
+
+/// The step-n flux in the undrained split's predictor (71) (physics.flow_predictor):
+/// limited (default) — p_n - beta3 dt D_n / storage kept within the range of p_n over the
+///   point's family (physics::UndrainedStep::limit_explicit_flow), so a step with
+///   dt k M / (mu d^2) >> 1 does not show the mechanics GPa pressures;
+/// paper — (71) as written.
+enum class FlowPredictor { limited, paper };
 
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
@@ -169,6 +175,7 @@ struct PhysicsSpec {
   FractureRetentionRule fracture_retention = FractureRetentionRule::capillary;
   FracturePredictor fracture_predictor = FracturePredictor::implicit;
   FractureForce fracture_force = FractureForce::crossing;
+  FlowPredictor flow_predictor = FlowPredictor::limited;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

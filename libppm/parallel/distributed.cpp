@@ -388,23 +388,13 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
       report.converged = true;
       break;
     }
-    // Round-off floor, as solver::Newton (NewtonOptions::roundoff_rtol): the norms are
-    // global, so every rank decides the same.
-    const std::size_t nres = report.residuals.size();
-    if (options_.roundoff_rtol > 0.0 && nres >= 3 &&
-        nrm <= options_.roundoff_rtol * report.initial_residual &&
-        report.residuals[nres - 1] > 0.9 * report.residuals[nres - 2] &&
-        report.residuals[nres - 2] > 0.9 * report.residuals[nres - 3]) {
+    if (solver::at_roundoff_floor(options_, report)) {  // global norms: the same on every rank
       report.converged = true;
       report.roundoff = true;
       break;
     }
     if (k >= options_.max_iterations) {
-      std::ostringstream os;
-      os << std::setprecision(6) << "no convergence in " << options_.max_iterations
-         << " iterations (|R| = " << nrm << ", |R0| = " << report.initial_residual << ", target "
-         << target << ")";
-      report.failure = os.str();
+      report.failure = solver::no_convergence_message(options_, report, nrm, target);
       report.worst_dof = worst(r_, constrained);
       break;
     }

@@ -281,6 +281,10 @@ struct ParallelSimulation::Impl {
   double t = 0.0;
   std::vector<double> u, v, a, x, f_ext, f_ext_n, r, residual_n, mass, dissipated, wcr, omega_v;
   std::vector<std::uint8_t> broken, newly;
+  // Fragments (Simulation::update_fragments): per global point a prescribed displacement
+  // component; per local point cut off from every such point; the global count.
+  std::vector<std::uint8_t> anchored_global, detached;
+  Index detached_count = 0;
   std::vector<double> bond_energy, pair_force, pair_new, w_trial;
   double w_ext = 0.0, force_peak = 0.0, e_stored = 0.0, e_kin = 0.0;
   double d_total = 0.0;  // global
@@ -295,6 +299,7 @@ struct ParallelSimulation::Impl {
   std::unique_ptr<LocalFlowSystem> flow_system;
   std::vector<physics::FlowMaterial> flow_mats;
   std::vector<double> p, pdot, eps_v, vdot, source, source_n, p_new, vdot_new, flow_r, ghost_mask;
+  std::vector<double> inv_kp;  // [local points] 1/K_p, K_p = K + 4G/3 (the predictor's limiter)
   std::vector<DofCondition> pressure_bc, flux_bc;
   double rho_w = 1000.0, mass_error = 0.0, volume_total = 0.0;
   std::vector<double> sat_mass, phi_mass;  // scratch of update_mass()
@@ -438,8 +443,11 @@ struct ParallelSimulation::Impl {
     if (!rigid) {
       system = std::make_unique<LocalMechanicalSystem>(*mech, mass, inertia, nonlinear);
       auto& cons = system->constrained_mut();
+      anchored_global.assign(m.points.size(), 0);
+      detached.assign(nl, 0);
       for (const auto& bc : s.boundary_conditions) {
         for (Index g : m.sets.at(bc.set)) {
+          for (int c = 0; c < dim; ++c) anchored_global[g] |= bc.displacement[c] ? 1 : 0;
           const Index l = lm.local_of_global[g];
           if (l < 0) continue;
           const double* xp = pts.coords(l);
@@ -489,7 +497,7 @@ struct ParallelSimulation::Impl {
     }
     if (fluid) setup_flow(threads, fo);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, fo);
-    if (!inertia && !rigid) freeze_isolated_points();
+    if (!rigid) update_fragments();
     update_mass();
     evaluate_external(0.0, f_ext_n);
     if (!rigid) e_stored = stored_energy_of(u);
@@ -526,6 +534,13 @@ struct ParallelSimulation::Impl {
   void setup_flow(int threads, const discretization::FamilyOptions& fo) {
     const auto& s = scene;
     const auto& pts = lm.points;
+    inv_kp.assign(nl, 0.0);
+    for (Index i = 0; i < nl; ++i) {
+      const auto& mod =
+          std::visit([](const auto& mm) -> const material::ElasticModuli& { return mm.moduli; },
+                     s.materials[pts.region[i]].model);
+      inv_kp[i] = 1.0 / (mod.bulk + 4.0 * mod.shear / 3.0);  // as simulation.cpp
+    }
     const bool nonlinear = s.physics.fluid == io::FluidPhysics::unsaturated;
     for (const auto& ms : s.materials) {
       physics::FlowMaterial fm;
@@ -1014,6 +1029,20 @@ struct ParallelSimulation::Impl {
     us.volumetric_rate_n = vdot;
     us.source_n = source_n;
     us.explicit_flow = split == io::SplitScheme::undrained;
+    us.limit_explicit_flow = scene.physics.flow_predictor == io::FlowPredictor::limited;
+    us.skeleton_compliance = inv_kp;
+    {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const double v : p) lo = std::min(lo, v), hi = std::max(hi, v);
+      for (const auto& pc : pressure_bc) {
+        const double v = (*pc.value)(t1, pc.x, pc.y, pc.z);
+        lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+      lo = -max_all(-lo);
+      hi = max_all(hi);
+      us.pressure_bounds[0] = lo;
+      us.pressure_bounds[1] = hi;
+    }
     std::string msg;
     try {
       flow->undrained_coefficients(us, base, slope);
@@ -1211,19 +1240,55 @@ struct ParallelSimulation::Impl {
     return 1e-10 * std::max({ref, k_scale, force_peak});
   }
 
-  /// Quasi-static: owned points with every bond broken are held (as the serial run);
-  /// their owners' flags reach the ghosts by a halo refresh.
-  void freeze_isolated_points() {
+  /// Simulation::find_detached on the whole model: the broken bonds of the owned rows
+  /// (global ids) gathered on every rank, the serial union-find on the global family (every
+  /// rank holds it), the flags of the local points. Collective.
+  std::vector<std::uint8_t> find_detached(Index* global_count = nullptr) {
+    const auto& fam = lm.family;
+    std::vector<long long> mine;
+    for (Index i : lm.owned_points)
+      for (Index b = fam.begin(i); b < fam.end(i); ++b)
+        if (broken[b]) mine.push_back(static_cast<long long>(lm.global_bond[b]));
+    int count = static_cast<int>(mine.size());
+    std::vector<int> counts(size), displs(size, 0);
+    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
+    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
+    const int total = displs[size - 1] + counts[size - 1];
+    std::vector<long long> all(total);
+    MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
+                   MPI_LONG_LONG, PETSC_COMM_WORLD);
+    bond_bytes += 8L * (total - count);
+    std::vector<std::uint8_t> gbroken(model.family.num_bonds(), 0);
+    for (long long gb : all) gbroken[static_cast<Index>(gb)] = 1;
+    const auto g = discretization::detached_points(model.family, gbroken, anchored_global);
+    if (global_count) *global_count = static_cast<Index>(std::count(g.begin(), g.end(), 1));
+    std::vector<std::uint8_t> out(nl, 0);
+    for (Index i = 0; i < nl; ++i) out[i] = g[lm.global_point[i]];
+    return out;
+  }
+
+  /// Simulation::update_fragments: fragments carry no water force and, quasi-static, the
+  /// owned points of fragments and points with every bond broken are held; their owners'
+  /// flags reach the ghosts by a halo refresh. Collective.
+  void update_fragments() {
+    detached = find_detached(&detached_count);
+    mech->set_detached_points(detached);
+    if (inertia) return;
     const auto& fam = lm.family;
     auto& cons = system->constrained_mut();
+    Index count = 0;
     for (Index i : lm.owned_points) {
-      if (cons[i * dim]) continue;
+      bool held = true;
+      for (int c = 0; c < dim; ++c) held = held && cons[i * dim + c];
+      if (held) continue;
       bool intact = false;
       for (Index b = fam.begin(i); b < fam.end(i) && !intact; ++b) intact = !broken[b];
-      if (intact) continue;
+      if (intact && !detached[i]) continue;
       for (int c = 0; c < dim; ++c) cons[i * dim + c] = 1;
+      ++count;
     }
     halo_u->update_flags(cons);
+    if (sum_all(count) > 0) system->bump_version();
   }
 
   /// Bond breakage (serial break_bonds): trial energies on every unbroken bond of an owned
@@ -1393,6 +1458,7 @@ struct ParallelSimulation::Impl {
         broken = broken_start;
         std::fill(newly.begin(), newly.end(), 0);
         mech->update_bonds(broken);
+        mech->set_detached_points(detached);
         system->bump_version();
         if (fluid) flow->update_bonds(broken);
         if (ff) {
@@ -1455,6 +1521,7 @@ struct ParallelSimulation::Impl {
       if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
       rep.staggered_solves++;
       mech->update_bonds(broken);
+      mech->set_detached_points(find_detached());  // as simulation.cpp
       system->bump_version();
     }
     if (fluid) {
@@ -1521,9 +1588,10 @@ struct ParallelSimulation::Impl {
     if (fracture && new_total > 0) {
       mech->update_bonds(broken);
       system->bump_version();
-      if (!inertia) freeze_isolated_points();
+      update_fragments();
     }
     e_stored = stored_energy_of(u);
+    rep.detached_points = detached_count;
     rep.new_broken_bonds = new_total;
     rep.broken_bonds = broken_count;
     rep.time = t;
@@ -1786,7 +1854,7 @@ struct ParallelSimulation::Impl {
     dt_current = scalar("dt_current");
     level = static_cast<int>(scalar("level"));
     successes_at_level = static_cast<int>(scalar("successes_at_level"));
-    if (!inertia && !rigid) freeze_isolated_points();
+    if (!rigid) update_fragments();
     update_mass();
     if (system) system->bump_version();
     if (newton) newton->invalidate();
@@ -2048,6 +2116,9 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
   };
   Index degenerate_reported = s.degenerate_count();
   if (degenerate_reported > 0) warn_degenerate(degenerate_reported);
+  Index detached_reported = s.detached_count;
+  if (detached_reported > 0)
+    obs.on_warning(simulation::fragment_warning(detached_reported, s.inertia));
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
@@ -2147,6 +2218,9 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
       obs.on_warning(os.str());
     }
     degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
+    if (rep.detached_points > detached_reported)
+      obs.on_warning(simulation::fragment_warning(rep.detached_points, s.inertia));
+    detached_reported = std::max(detached_reported, rep.detached_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) ++s.step;
     rep.step = s.step;
@@ -2213,6 +2287,7 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
   if (writes) on_root([&] { writer->close(history); });
   summary.end_time = s.t;
   summary.broken_bonds = s.broken_count;
+  summary.detached_points = s.detached_count;
   summary.wall_seconds = seconds_since(t_start);
   summary.external_work = s.w_ext;
   summary.stored_energy = s.e_stored;

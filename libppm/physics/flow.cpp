@@ -740,6 +740,7 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
   opt_size(step.volumetric_strain_n, "volumetric_strain_n");
   opt_size(step.volumetric_rate_n, "volumetric_rate_n");
   opt_size(step.source_n, "source_n");
+  opt_size(step.skeleton_compliance, "skeleton_compliance");
   if (!(step.dt > 0.0)) throw InputError("", "flow: time step must be positive");
   if (!(step.beta3 > 0.0 && step.beta3 <= 1.0)) {
     throw InputError("", "flow: beta3 must lie in (0, 1]");
@@ -760,11 +761,23 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
     const double src = step.source_n.empty() ? 0.0 : step.source_n[i];
     const double sn = m.sat[i];
     slope[i] = -sn / storage;
-    base[i] =
-        step.pressure_n[i] +
-        (sn * (1.0 - b3) * dt * vdn - (step.explicit_flow ? b3 * dt * (m.div[i] - src) : 0.0)) /
-            storage +
-        (1.0 - b3) * dt * pdn;
+    const double pn = step.pressure_n[i];
+    double flux = step.explicit_flow ? b3 * dt * m.div[i] : 0.0;  // (71): outflow positive
+    if (step.explicit_flow && step.limit_explicit_flow) {
+      // UndrainedStep::limit_explicit_flow: the drained pressure of the flux kept within
+      // the bounds.
+      const double lo = std::min(pn, step.pressure_bounds[0]);
+      const double hi = std::max(pn, step.pressure_bounds[1]);
+      const double drained =
+          storage +
+          (step.skeleton_compliance.empty() ? 0.0 : sn * sn * step.skeleton_compliance[i]);
+      const double pd = std::clamp(pn - flux / drained, lo, hi);
+      flux = (pn - pd) * drained;
+    }
+    const double p_flux = pn - flux / storage;
+    base[i] = p_flux +
+              (sn * (1.0 - b3) * dt * vdn + (step.explicit_flow ? b3 * dt * src : 0.0)) / storage +
+              (1.0 - b3) * dt * pdn;
   }
 }
 

@@ -43,6 +43,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -109,6 +110,23 @@ struct UndrainedStep {
   /// stage — with stiff water the skeleton then barely consolidates (Terzaghi 67 % off at
   /// dt = 0.0025 t_c), kept for studies of the split only.
   bool explicit_flow = true;
+  /// With explicit_flow: limit the step-n flux volume beta3 dt D_n (per unit volume) so
+  /// that the pressure it gives where the skeleton relaxes drained, p_n - beta3 dt D_n /
+  /// (storage + S^2 / K_p), stays within pressure_bounds (the range of p_n and of the
+  /// pressure conditions: the maximum principle of diffusion without sources;
+  /// physics.flow_predictor: limited, the default). The explicit flux is a forward-Euler
+  /// diffusion step: where dt c / l^2 >> 1 for the length l of the pressure's variation (a
+  /// pressure condition applied to permeable soil) it moves that many times the water the
+  /// step can, and the mechanical stage takes it as a volume change (strains of order 1).
+  /// false: (71) as written (physics.flow_predictor: paper).
+  bool limit_explicit_flow = true;
+  /// 1/K_p per point [1/Pa] (K_p = K + 4G/3, the constrained modulus) for the limiter's
+  /// drained storage; empty: the undrained storage alone (a bound on the base pressure).
+  std::span<const double> skeleton_compliance{};
+  /// [Pa] the limiter's bounds (the caller's min and max over every point's p_n and the
+  /// pressure conditions at t_n+1, reduced over ranks).
+  double pressure_bounds[2] = {-std::numeric_limits<double>::infinity(),
+                               std::numeric_limits<double>::infinity()};
 };
 
 /// The beta3 rate rule (69), (82), design §6.4: xdot_n+1 = [dx/dt - (1 - beta3) xdot_n]/beta3.

@@ -43,7 +43,9 @@
 //    for the bulk load S p and the fracture load S_f p_f alike (a grain surrounded by
 //    water feels no net force). hw_i then sums only the bonds that carry water, and the
 //    neo-Hookean W' term, the undrained coupling and the fracture-load tangent skip those
-//    pairs. A scene without hanging points is unchanged bitwise.
+//    pairs. A scene without hanging points is unchanged bitwise. The points of a fragment
+//    cut off from every support (set_detached_points; the same argument for a piece
+//    surrounded by water) are treated the same way.
 //  * f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>), gathered per point (pass 2) from the
 //    per-point kinematics of pass 1; the tangent is assembled by rows the same way.
 //  * Undrained coupling (WaterLoad::d_saturation_pressure_d_volumetric_strain, design
@@ -250,6 +252,9 @@ struct Mechanics::Impl {
   /// any bond of the point, in either direction of the pair.
   std::vector<std::uint8_t> hanging;
   bool any_hanging = false;
+  /// [n] or empty: points of a fragment cut off from every support (set_detached_points),
+  /// treated as hanging whatever their bonds.
+  std::vector<std::uint8_t> detached;
   DegeneratePoints degenerate;
 
   // Per-call scratch (allocated once; makes concurrent calls on one object unsafe).
@@ -499,7 +504,7 @@ void Mechanics::Impl::update_point(Index i) {
     spans = lmax > 0.0 && std::isfinite(lmax) && lmin > kHangingRcond * lmax;
   }
   shape_ok[i] = ok ? 1 : 0;
-  hanging[i] = spans ? 0 : 1;
+  hanging[i] = spans && (detached.empty() || !detached[i]) ? 0 : 1;
   double* ki = kinv.data() + i * D * D;
   double* kw = kinv_w.data() + i * D * D;
   if (ok) {
@@ -1400,6 +1405,25 @@ const DegeneratePoints& Mechanics::update_bonds(std::span<const std::uint8_t> br
   for (Index b = 0; b < m.nb; ++b) m.broken[b] = broken[b] ? 1 : 0;
   m.update_all();
   return m.degenerate;
+}
+
+void Mechanics::set_detached_points(std::span<const std::uint8_t> detached) {
+  Impl& m = *impl_;
+  if (!detached.empty() && static_cast<Index>(detached.size()) != m.n)
+    throw InputError("", "mechanics: detached points need one flag per point");
+  const bool none = std::none_of(detached.begin(), detached.end(), [](auto f) { return f != 0; });
+  if (none && m.detached.empty()) return;
+  if (!none && static_cast<Index>(m.detached.size()) == m.n &&
+      std::equal(detached.begin(), detached.end(), m.detached.begin(),
+                 [](auto a, auto b) { return (a != 0) == (b != 0); }))
+    return;
+  if (none) {
+    m.detached.clear();
+  } else {
+    m.detached.assign(m.n, 0);
+    for (Index i = 0; i < m.n; ++i) m.detached[i] = detached[i] ? 1 : 0;
+  }
+  m.update_all();
 }
 
 const DegeneratePoints& Mechanics::degenerate_points() const {

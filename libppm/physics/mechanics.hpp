@@ -101,6 +101,13 @@ class Mechanics {
   /// The constructor starts from broken = family.precut.
   const DegeneratePoints& update_bonds(std::span<const std::uint8_t> broken);
 
+  /// Points of a fragment cut off from every support (discretization::detached_points):
+  /// like a hanging point (mechanics.cpp header comment) each carries no water force on
+  /// any bond of its pairs, bulk or fracture load, whatever its bonds; the tangents
+  /// follow. One flag per point, or empty for none; kept across update_bonds(). Cheap when
+  /// the flags do not change (the per-point data are recomputed only when they do).
+  void set_detached_points(std::span<const std::uint8_t> detached);
+
   /// Degenerate points of the current bond state.
   const DegeneratePoints& degenerate_points() const;
 

@@ -287,7 +287,11 @@ struct Simulation::Impl {
   double e_kin = 0.0;
   double d_total = 0.0;
   Index broken_count = 0;
-  Index isolated = 0;  // points frozen because all their bonds broke
+  Index isolated = 0;  // points frozen: every bond broken, or on a detached fragment
+  // Fragments (update_fragments): per point, a prescribed displacement component / cut
+  // off from every such point by broken bonds.
+  std::vector<std::uint8_t> anchored, detached;
+  Index detached_count = 0;
   StepReport last;
 
   // Step scratch.
@@ -448,6 +452,8 @@ struct Simulation::Impl {
     // Boundary conditions.
     system = std::make_unique<MechanicalSystem>(*mech, mass, inertia, nonlinear);
     auto& cons = system->constrained_mut();
+    anchored.assign(n_points, 0);
+    detached.assign(n_points, 0);
     for (const auto& bc : s.boundary_conditions) {
       const auto& members = m.sets.at(bc.set);
       for (int c = 0; c < dim; ++c) {
@@ -457,6 +463,7 @@ struct Simulation::Impl {
             dirichlet.push_back(
                 {p * dim + c, &*bc.displacement[c], xp[0], xp[1], dim == 3 ? xp[2] : 0.0});
             cons[p * dim + c] = 1;
+            anchored[p] = 1;
           }
         }
         if (bc.force_density[c]) {
@@ -535,7 +542,7 @@ struct Simulation::Impl {
 
     if (fluid) setup_flow(threads, mo.family);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
-    if (!inertia && !rigid) freeze_isolated_points();
+    if (!rigid) update_fragments();
     update_mass();
     evaluate_external(0.0, f_ext_n);
     if (!rigid) e_stored = mech->stored_energy(u);
@@ -816,6 +823,18 @@ struct Simulation::Impl {
     // mechanics sees the latest pressure; fixed_stress relaxes the skeleton at fixed
     // total stress in the flow stage (comp) and iterates the two stages.
     us.explicit_flow = split == io::SplitScheme::undrained;
+    us.limit_explicit_flow = scene.physics.flow_predictor == io::FlowPredictor::limited;
+    us.skeleton_compliance = inv_kp;
+    {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const double v : p) lo = std::min(lo, v), hi = std::max(hi, v);
+      for (const auto& pc : pressure_bc) {
+        const double v = (*pc.value)(t1, pc.x, pc.y, pc.z);
+        lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+      us.pressure_bounds[0] = lo;
+      us.pressure_bounds[1] = hi;
+    }
     flow->undrained_coefficients(us, base, slope);
     flow->saturation(p, sat_n);
     for (Index i = 0; i < n_points; ++i) {
@@ -1147,6 +1166,7 @@ struct Simulation::Impl {
         broken = broken_start;
         std::fill(newly.begin(), newly.end(), 0);
         mech->update_bonds(broken);
+        mech->set_detached_points(detached);
         update_preconditioner();
         system->bump_version();
         if (fluid) flow->update_bonds(broken);
@@ -1210,6 +1230,9 @@ struct Simulation::Impl {
       if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
       rep.staggered_solves++;
       mech->update_bonds(broken);
+      // A fragment cut off by this pass carries no water load in the next (held in place
+      // only once the step is accepted; the Newton's regularization pins it meanwhile).
+      mech->set_detached_points(find_detached());
       update_preconditioner();
       system->bump_version();
     }
@@ -1278,9 +1301,10 @@ struct Simulation::Impl {
       mech->update_bonds(broken);
       update_preconditioner();
       system->bump_version();
-      if (!inertia) freeze_isolated_points();
+      update_fragments();
     }
     e_stored = mech->stored_energy(u);
+    rep.detached_points = detached_count;
     rep.new_broken_bonds = new_total;
     rep.broken_bonds = broken_count;
     rep.time = t;
@@ -1421,21 +1445,37 @@ struct Simulation::Impl {
     return count;
   }
 
-  /// Quasi-static only: a point whose bonds are all broken has no stiffness and no
-  /// equilibrium position; it is held where it is (its dofs become constrained) so the
-  /// tangent stays nonsingular. Returns the number of points newly frozen.
-  Index freeze_isolated_points() {
+  /// Fragments (issue 3) of the current bonds: the points no unbroken path of bonds joins
+  /// to a point with a prescribed displacement (discretization::detached_points).
+  std::vector<std::uint8_t> find_detached() const {
+    return discretization::detached_points(model.family, broken, anchored);
+  }
+
+  /// Makes the fragments of the current (accepted) bonds official: their points carry no
+  /// water force (Mechanics::set_detached_points: a piece surrounded by water feels no net
+  /// force, the argument of the hanging points), and in a quasi-static run they have no
+  /// equilibrium position, so they are held where they are (their dofs become
+  /// constrained), as is a point whose bonds are all broken. Returns the number of points
+  /// newly held.
+  Index update_fragments() {
+    detached = find_detached();
+    detached_count = static_cast<Index>(std::count(detached.begin(), detached.end(), 1));
+    mech->set_detached_points(detached);
+    if (inertia) return 0;
     const auto& fam = model.family;
     auto& cons = system->constrained_mut();
     Index count = 0;
     for (Index i = 0; i < n_points; ++i) {
-      if (cons[i * dim]) continue;
+      bool held = true;
+      for (int c = 0; c < dim; ++c) held = held && cons[i * dim + c];
+      if (held) continue;
       bool intact = false;
       for (Index b = fam.begin(i); b < fam.end(i) && !intact; ++b) intact = !broken[b];
-      if (intact) continue;
+      if (intact && !detached[i]) continue;
       for (int c = 0; c < dim; ++c) cons[i * dim + c] = 1;
       ++count;
     }
+    if (count > 0) system->bump_version();
     isolated += count;
     return count;
   }
@@ -1643,7 +1683,7 @@ struct Simulation::Impl {
     successes_at_level = static_cast<int>(scalar("successes_at_level"));
     mech->update_bonds(broken);
     update_preconditioner();
-    if (!inertia) freeze_isolated_points();
+    update_fragments();
     update_mass();  // from the restored p, eps_v (before the Newton state sets the version)
     if (rigid || !get_newton(c, "newton_mech", *newton, *system)) {
       system->bump_version();
@@ -1704,6 +1744,9 @@ std::span<const double> Simulation::velocity() const {
 }
 std::span<const std::uint8_t> Simulation::broken() const {
   return impl_->broken;
+}
+std::span<const std::uint8_t> Simulation::detached() const {
+  return impl_->detached;
 }
 std::span<const double> Simulation::bond_energy() const {
   return impl_->bond_energy;
@@ -1771,6 +1814,13 @@ const StepReport& Simulation::last_step() const {
 }
 void Simulation::set_residual_hook(std::function<void(Index, std::span<double>)> hook) {
   impl_->hook = std::move(hook);
+}
+
+std::string fragment_warning(Index count, bool inertia) {
+  return std::to_string(count) +
+         " points are on fragments cut off from every support by broken bonds: no water force "
+         "on them" +
+         (inertia ? std::string() : std::string("; held in place (quasi-static)"));
 }
 
 RunSummary Simulation::run(const RunOptions& options) {
@@ -1859,6 +1909,9 @@ RunSummary Simulation::run(const RunOptions& options) {
   };
   Index degenerate_reported = degenerate_count();
   if (degenerate_reported > 0) warn_degenerate(degenerate_reported);
+  auto warn_detached = [&](Index count) { obs.on_warning(fragment_warning(count, s.inertia)); };
+  Index detached_reported = s.detached_count;
+  if (detached_reported > 0) warn_detached(detached_reported);
 
   const double dt_nominal = scene.time.step;
   const double t_end = scene.time.end;
@@ -1947,6 +2000,8 @@ RunSummary Simulation::run(const RunOptions& options) {
       obs.on_warning(os.str());
     }
     degenerate_reported = std::max(degenerate_reported, rep.degenerate_points);
+    if (rep.detached_points > detached_reported) warn_detached(rep.detached_points);
+    detached_reported = std::max(detached_reported, rep.detached_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) {
       ++s.step;
@@ -2011,6 +2066,7 @@ RunSummary Simulation::run(const RunOptions& options) {
   if (writer) writer->close(history);
   summary.end_time = s.t;
   summary.broken_bonds = s.broken_count;
+  summary.detached_points = s.detached_count;
   summary.wall_seconds = seconds_since(t_start);
   summary.external_work = s.w_ext;
   summary.stored_energy = s.e_stored;

@@ -39,6 +39,10 @@ struct StepReport {
   /// The implicit fracture predictor's Newton stagnated and the step was solved with the
   /// fracture load frozen at the explicit predictor (74) (physics.fracture_predictor).
   bool explicit_fracture_load = false;
+  /// Points of fragments cut off from every support after this step
+  /// (discretization::detached_points): no water force on them; held in place when
+  /// quasi-static.
+  Index detached_points = 0;
   double residual = 0.0;
   double wall_seconds = 0.0;
 };
@@ -78,6 +82,8 @@ struct RunSummary {
   int cutbacks = 0;
   /// Steps solved with the explicit fracture load after the implicit predictor stagnated.
   int explicit_fracture_steps = 0;
+  /// Points on fragments cut off from every support at the end (StepReport).
+  Index detached_points = 0;
   long newton_iterations = 0;
   long factorizations = 0;
   long linear_iterations = 0;
@@ -96,6 +102,10 @@ struct Layout {
   Index fracture_pressure_unknowns = 0;
   std::vector<std::string> stages;  ///< e.g. {"mechanics (quasi-static)", "bond breakage"}
 };
+
+/// The run log's warning when fragments cut off from every support reach `count` points
+/// (StepReport::detached_points); shared by the serial and the distributed runner.
+std::string fragment_warning(Index count, bool inertia);
 
 class Simulation {
  public:
@@ -118,6 +128,9 @@ class Simulation {
   std::span<const double> displacement() const;
   std::span<const double> velocity() const;
   std::span<const std::uint8_t> broken() const;
+  /// Per point, 1 on a fragment cut off from every support (no water force; held in
+  /// place when quasi-static), as of the last accepted step.
+  std::span<const std::uint8_t> detached() const;
   std::span<const double> bond_energy() const;
   std::vector<double> damage() const;                 ///< (38), pre-cut bonds counted
   std::span<const double> dissipated_energy() const;  ///< J/m^3 per point

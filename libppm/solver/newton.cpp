@@ -37,6 +37,23 @@ Index worst_entry(std::span<const double> r, std::span<const std::uint8_t> const
 }
 }  // namespace
 
+bool at_roundoff_floor(const NewtonOptions& options, const NewtonReport& report) {
+  const auto& r = report.residuals;
+  const std::size_t n = r.size();
+  return options.roundoff_rtol > 0.0 && n >= 3 &&
+         r[n - 1] <= options.roundoff_rtol * report.initial_residual && r[n - 1] > 0.9 * r[n - 2] &&
+         r[n - 2] > 0.9 * r[n - 3];
+}
+
+std::string no_convergence_message(const NewtonOptions& options, const NewtonReport& report,
+                                   double norm, double target) {
+  std::ostringstream os;
+  os << std::setprecision(6) << "no convergence in " << options.max_iterations
+     << " iterations (|R| = " << norm << ", |R0| = " << report.initial_residual << ", target "
+     << target << ")";
+  return os.str();
+}
+
 Newton::Newton(NewtonOptions options, linalg::LinearSolver& linear_solver)
     : options_(options), linear_(linear_solver) {}
 
@@ -119,23 +136,13 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
       report.converged = true;
       break;
     }
-    // Round-off floor: reduced by roundoff_rtol already and the last two full steps
-    // gained less than 10 % each (exact Newton near a root gains orders per step).
-    const std::size_t nres = report.residuals.size();
-    if (options_.roundoff_rtol > 0.0 && nres >= 3 &&
-        norm <= options_.roundoff_rtol * report.initial_residual &&
-        report.residuals[nres - 1] > 0.9 * report.residuals[nres - 2] &&
-        report.residuals[nres - 2] > 0.9 * report.residuals[nres - 3]) {
+    if (at_roundoff_floor(options_, report)) {
       report.converged = true;
       report.roundoff = true;
       break;
     }
     if (k >= options_.max_iterations) {
-      std::ostringstream os;
-      os << std::setprecision(6) << "no convergence in " << options_.max_iterations
-         << " iterations (|R| = " << norm << ", |R0| = " << report.initial_residual << ", target "
-         << target << ")";
-      report.failure = os.str();
+      report.failure = no_convergence_message(options_, report, norm, target);
       report.worst_dof = worst_entry(r_, constrained);
       break;
     }

@@ -88,6 +88,17 @@ struct NewtonReport {
   Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure
 };
 
+/// NewtonOptions::roundoff_rtol's test on report.residuals (the current |R| last): reduced
+/// by roundoff_rtol from |R_0| and each of the last two full steps gained less than 10 %
+/// (exact Newton near a root gains orders per step). Shared by solver::Newton and the
+/// distributed Newton (whose norms are global, so every rank decides the same).
+bool at_roundoff_floor(const NewtonOptions& options, const NewtonReport& report);
+
+/// The failure message after options.max_iterations: |R|, |R_0| and the target to six
+/// significant digits.
+std::string no_convergence_message(const NewtonOptions& options, const NewtonReport& report,
+                                   double norm, double target);
+
 /// What Newton keeps between solves: the factorized matrix (values on the system's
 /// pattern, after Dirichlet elimination) and the reuse flags. Part of a checkpoint, so a
 /// restarted run refactorizes the very same matrix and continues bitwise like the

@@ -327,5 +327,60 @@ TEST(BondVector, OpenAxesUseCoordinates) {
   for (int a = 0; a < 3; ++a) EXPECT_DOUBLE_EQ(xi[a], p.coords(63)[a] - p.coords(0)[a]);
 }
 
+// Fragments (issue 3): on a 12 x 10 lattice (m = 3) break every bond that crosses the
+// closed square x, y in (3.5, 6.5) (lattice units): the 9 points inside form a component
+// of their own, held by no support; the frame outside holds the anchored row y = 0.
+TEST(DetachedPoints, ACutOutSquareIsDetachedAndTheFrameIsNot) {
+  const Points p = make_points(2, 1.0, box_sites(2, 12, 10, 1), {0, 0, 0});
+  FamilyOptions o;
+  o.horizon_ratio = 3.0;
+  const Family f = build_families(p, o);
+  auto inside = [&](Index i) {
+    const double x = p.coords(i)[0], y = p.coords(i)[1];
+    return x > 3.5 && x < 6.5 && y > 3.5 && y < 6.5;
+  };
+  std::vector<std::uint8_t> broken(f.num_bonds(), 0);
+  for (Index i = 0; i < p.size(); ++i)
+    for (Index b = f.begin(i); b < f.end(i); ++b) broken[b] = inside(i) != inside(f.neighbors[b]);
+  std::vector<std::uint8_t> anchored(p.size(), 0);
+  for (Index i = 0; i < p.size(); ++i) anchored[i] = p.coords(i)[1] < 0.5;
+  const auto d = detached_points(f, broken, anchored);
+  ASSERT_EQ(d.size(), static_cast<std::size_t>(p.size()));
+  Index count = 0;
+  for (Index i = 0; i < p.size(); ++i) {
+    EXPECT_EQ(d[i], inside(i) ? 1 : 0) << "point " << i;
+    count += d[i];
+  }
+  EXPECT_EQ(count, 9);
+  // Anchor one inside point: nothing is detached.
+  for (Index i = 0; i < p.size(); ++i)
+    if (inside(i)) {
+      auto a2 = anchored;
+      a2[i] = 1;
+      const auto d2 = detached_points(f, broken, a2);
+      EXPECT_EQ(std::count(d2.begin(), d2.end(), 1), 0);
+      break;
+    }
+  // No anchor anywhere: the largest component (the frame) keeps its place.
+  const std::vector<std::uint8_t> none(p.size(), 0);
+  EXPECT_EQ(detached_points(f, broken, none), d);
+  // One bond left joins the square to the frame: one component, nothing detached.
+  for (Index i = 0; i < p.size(); ++i) {
+    if (!inside(i)) continue;
+    const Index b = f.begin(i);
+    broken[b] = broken[f.reverse[b]] = 0;
+    break;
+  }
+  const auto d3 = detached_points(f, broken, anchored);
+  EXPECT_EQ(std::count(d3.begin(), d3.end(), 1), 0);
+  // A point with every bond broken is a fragment of its own.
+  for (Index b = f.begin(0); b < f.end(0); ++b) broken[b] = broken[f.reverse[b]] = 1;
+  anchored[0] = 0;
+  const auto d4 = detached_points(f, broken, anchored);
+  EXPECT_EQ(d4[0], 1);
+  EXPECT_EQ(std::count(d4.begin(), d4.end(), 1), 1);
+  EXPECT_THROW(detached_points(f, std::vector<std::uint8_t>(3, 0), anchored), InputError);
+}
+
 }  // namespace
 }  // namespace ppm::discretization

@@ -1,7 +1,9 @@
 # The saturated coupled crack of coupled_plate.yaml with fracture flow (physics.fracture_flow,
 # the implicit fracture predictor, the paper's fracture force set explicitly): the
 # pre-crack's 28 fracture points from the start, the crack growing across the partition cut
-# at x = 15 mm (2 ranks) by t = 3 s. factorization.reuse: exact so
+# at x = 15 mm (2 ranks) by t = 3 s (with the unlimited flow predictor, flow_predictor: paper,
+# whose explicit flux pumps the drained edges; the default limiter breaks no bond by then).
+# factorization.reuse: exact so
 # that the serial flow Newton solves directly as the distributed one (with the Krylov reuse
 # its GMRES forcing term leaves p_f ~4e-9 apart on this ill-conditioned fracture system).
 # ppm-solve serially and under mpirun -np 2 must write the same results (run_ppm_solve.cmake).
@@ -25,7 +27,7 @@ materials:
     porosity: 0.3
     fluid: {permeability: 1.0e-14}
     fracture: {energy_release_rate: 2.0}
-physics: {fluid: saturated, fracture_flow: true, fracture_force: paper}
+physics: {fluid: saturated, fracture_flow: true, fracture_force: paper, flow_predictor: paper}
 boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
   - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}

@@ -357,7 +357,10 @@ TEST(Parallel, SaturatedCoupledCrackAcrossThePartitionMatchesSerial) {
 }
 
 /// The saturated coupled crack of tests/parallel/fracture_plate.yaml (fracture flow on):
-/// `force` is physics.fracture_force, `steps` the number of 1 s steps.
+/// `force` is physics.fracture_force, `steps` the number of 1 s steps. The unlimited flow
+/// predictor (physics.flow_predictor: paper) makes the crack grow across the cut within
+/// 3 s (its explicit flux pumps the drained edges); with the default limiter no bond breaks
+/// by then.
 std::string fracture_scene(const std::string& force, int steps) {
   std::string material = test::elastic_material();
   material.replace(material.find("porosity: 0.0"), 13, "porosity: 0.3");
@@ -365,7 +368,8 @@ std::string fracture_scene(const std::string& force, int steps) {
   return test::plate_scene(
       0.03, 0.03, 0.001,
       "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}\n", material,
-      "physics: {fluid: saturated, fracture_flow: true, fracture_force: " + force +
+      "physics: {fluid: saturated, fracture_flow: true, flow_predictor: paper, fracture_force: " +
+          force +
           "}\nboundary_conditions:\n"
           "  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}\n"
           "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}, pressure: 0}\n"
@@ -423,6 +427,7 @@ TEST(Parallel, FractureFlowAcrossThePartitionMatchesSerial) {
       t += dt;
       const auto &a = serial.last_step(), &b = par.last_step();
       ASSERT_EQ(b.explicit_fracture_load, a.explicit_fracture_load) << "t = " << t;
+      ASSERT_EQ(b.detached_points, a.detached_points) << "t = " << t << ": fragments";
       ASSERT_EQ(b.newton_iterations, a.newton_iterations) << "t = " << t;
       ASSERT_EQ(b.newton_iterations_flow, a.newton_iterations_flow) << "t = " << t;
       ASSERT_EQ(par.broken_bond_count(), serial.broken_bond_count()) << "t = " << t;
@@ -435,8 +440,8 @@ TEST(Parallel, FractureFlowAcrossThePartitionMatchesSerial) {
       if (rank() == 0)
         std::cout << "  " << force << " t = " << t << ": P_f "
                   << serial.fracture_pressure_unknowns() << ", broken pairs "
-                  << serial.broken_bond_count() << ", displacement " << du << ", fracture pressure "
-                  << dpf << "\n";
+                  << serial.broken_bond_count() << ", detached " << a.detached_points
+                  << ", displacement " << du << ", fracture pressure " << dpf << "\n";
     }
     ASSERT_GE(t, 2.0 - 1e-9) << "the run must reach the crack's growth";
     const auto fs = serial.fracture_pressure(), fp = par.fracture_pressure();
@@ -675,13 +680,14 @@ TEST(ParallelRestart, InterruptedAndRestartedRunEqualsTheUninterruptedOne) {
   // solve, measured bitwise (0; tolerance 1e-12). With water the uninterrupted flow Newton
   // keeps a factorization from an earlier step (the saturated flow tangent's version moves
   // only with dt), the restarted one factorizes the current tangent: both converge to the
-  // Newton tolerance (rtol 1e-11), measured 1.08e-9 in p on the coupled plate (tolerance
-  // 1e-8). The crack with fracture flow (fracture set, p_f, pdot_f, apertures in the global
-  // order) runs 3 steps: at t = 4 s that crack nearly splits the plate and perturbations of
-  // 1e-13 (MUMPS on 2 ranks is not bitwise reproducible there) change which bonds break.
-  // The checkpoint equals the serial run's at the same step (1e-9, key by key), restarts
-  // serially (rank 0) and a serial checkpoint restarts distributed, both agreeing with the
-  // distributed run to the same tolerances.
+  // Newton tolerance (rtol 1e-11), measured 1.71e-8 in p on the coupled plate, the same on
+  // every restart path (1.08e-9 before the flow predictor's limiter, whose clamped points
+  // weigh the bound by 1 + M/K_p ~ 5 in the predictor's base; tolerance 5e-8). The crack with
+  // fracture flow (fracture set, p_f, pdot_f, apertures in the global order) runs 3 steps: at t = 4
+  // s that crack nearly splits the plate and perturbations of 1e-13 (MUMPS on 2 ranks is not
+  // bitwise reproducible there) change which bonds break. The checkpoint equals the serial run's at
+  // the same step (1e-9, key by key), restarts serially (rank 0) and a serial checkpoint restarts
+  // distributed, both agreeing with the distributed run to the same tolerances.
   struct Case {
     const char* file;
     Index stop_at;
@@ -689,7 +695,7 @@ TEST(ParallelRestart, InterruptedAndRestartedRunEqualsTheUninterruptedOne) {
   };
   const std::string dir =
       std::string(PPM_BINARY_DIR) + "/tests/parallel/restart_np" + std::to_string(size()) + "_";
-  for (const Case c : {Case{"crack_plate.yaml", 5, 1e-12}, Case{"coupled_plate.yaml", 3, 1e-8},
+  for (const Case c : {Case{"crack_plate.yaml", 5, 1e-12}, Case{"coupled_plate.yaml", 3, 5e-8},
                        Case{"fracture_plate.yaml", 1, 1e-8}}) {
     SCOPED_TRACE(c.file);
     auto scene = io::load_scene(scene_file(c.file));

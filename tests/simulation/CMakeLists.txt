@@ -5,6 +5,12 @@ ppm_add_test(test_threads SOURCES test_threads.cpp LIBS ppm::simulation LABELS r
 # Fracture flow in the time loop (issue 4, item 4).
 ppm_add_test(test_fracture_flow_run SOURCES test_fracture_flow_run.cpp LIBS ppm::simulation
              LABELS unit verification)
+# Fragments cut off from every support (issue 3).
+ppm_add_test(test_fragments SOURCES test_fragments.cpp LIBS ppm::simulation
+             LABELS unit verification)
+# The limiter of the undrained predictor's step-n flux (issue 4).
+ppm_add_test(test_flow_predictor SOURCES test_flow_predictor.cpp LIBS ppm::simulation
+             LABELS unit verification)
 # Solver paths: pcg_bond against CHOLMOD on a cracked 3D block (issue 8).
 ppm_add_test(test_solver_paths SOURCES test_solver_paths.cpp LIBS ppm::simulation
              LABELS unit verification)

@@ -613,6 +613,8 @@ TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithTheImplicitFracturePred
 // bonds (the crack's S_f p_f on the crossing bonds) used to be a load they cannot carry:
 // the mechanical Newton stagnated at t = 4 s through 6 cut-backs. With no water force on the
 // bonds of a hanging point (mechanics.cpp header comment) the run goes on, no cut-back.
+// The crack grows this fast only with the unlimited flow predictor (physics.flow_predictor:
+// paper, kept for the scenario); with the default limiter no bond breaks by t = 5 s.
 TEST(FractureFlowRun, CrossingFractureForceRunsPastTheMouthsHangingCorners) {
   const std::string text = R"(ppm: 1
 dimension: 2
@@ -634,7 +636,7 @@ materials:
     porosity: 0.3
     fluid: {permeability: 1.0e-14}
     fracture: {energy_release_rate: 2.0}
-physics: {fluid: saturated, fracture_flow: true, fracture_force: crossing}
+physics: {fluid: saturated, fracture_flow: true, fracture_force: crossing, flow_predictor: paper}
 boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
   - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}

@@ -902,11 +902,10 @@ std::string known(const std::string& key, const std::string& split) {
              "mechanical stage is again undrained with p_n = 0 and D_n = 0, so the skeleton "
              "stays locked (u 94 % short of the drained solution after 3 steps)";
     if (key.rfind("kw", 0) == 0 || key == "dt1e-4") return undrained_lag;
-    if (key == "suction")
-      return "undrained split: the pressure leaves its boundary values (-4.7e8 to 3.4e6 Pa "
-             "against [-1e7, 0]), 13 cut-backs, water balance 0.65; the same scene under "
-             "fixed_stress is clean, so the undrained mechanical stage is at fault (mechanism "
-             "not isolated)";
+    // "suction" was a known defect until the predictor's step-n flux was limited
+    // (physics.flow_predictor: limited): the pressure left its boundary values (-4.7e8 to
+    // 3.4e6 Pa against [-1e7, 0]), 13 cut-backs, water balance 0.65 — the explicit flux of
+    // the 1000 s_a drying front, 100 s long, moved that many times the water a step can.
   } else if (split == "fixed_stress") {
     if (key == "k1e-21" || key.rfind("kw", 0) == 0 || key == "dt1e-4") return coupling_stall;
   }

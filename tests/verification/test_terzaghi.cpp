@@ -139,7 +139,8 @@ TEST(Terzaghi, TinyFirstStepDoesNotOvershoot) {
 }
 
 // The paper's undrained split (71) with the step-n flux in the predictor, for comparison:
-// 12.3 %, 6.0 %, 1.5 % at T_v = 0.05, 0.2, 0.5 (dt = 0.0025 t_c), not monotone in dt
+// 12.2 %, 5.9 %, 1.4 % at T_v = 0.05, 0.2, 0.5 (dt = 0.0025 t_c; 12.3 %, 6.0 %, 1.5 % with
+// physics.flow_predictor: paper, the flux unlimited), not monotone in dt
 // (17.6 % at dt/2, 6.1 % at dt/4): with stiff water (M >> K_v) the skeleton consolidates
 // only through the explicit step-n flux. Asserted: the late profile and the balance.
 TEST(Terzaghi, PaperUndrainedSplitLateProfileAndWaterBalance) {
@@ -148,8 +149,8 @@ TEST(Terzaghi, PaperUndrainedSplitLateProfileAndWaterBalance) {
   double balance = 0.0;
   const auto errors = run_column(col, 0.0025, {0.05, 0.2, 0.5}, &balance);
   EXPECT_LT(errors[2], 0.02);  // T_v = 0.5
-  EXPECT_LT(errors[1], 0.07);  // T_v = 0.2 (measured 6.0 %)
-  EXPECT_GT(errors[0], 0.05);  // the documented early-time lag (measured 12.3 %)
+  EXPECT_LT(errors[1], 0.07);  // T_v = 0.2 (measured 5.9 %)
+  EXPECT_GT(errors[0], 0.05);  // the documented early-time lag (measured 12.2 %)
   EXPECT_LT(balance, 1e-8);
 }
 
