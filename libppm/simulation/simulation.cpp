@@ -1179,8 +1179,10 @@ struct Simulation::Impl {
     };
     Index new_total = 0;
     const std::vector<double> x_start = fracture_undrained ? x : std::vector<double>{};
+    double r0_step = 0.0;  // |R_0| of the step's first mechanical solve (couple())
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(*system, x);
+      if (r0_step == 0.0) r0_step = nr.initial_residual;
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
@@ -1254,7 +1256,7 @@ struct Simulation::Impl {
       rep.newton_iterations_flow = flow_iterations;
       rep.factorizations += flow_factorizations;
       rep.linear_iterations += flow_linear_iterations;
-      if (split == io::SplitScheme::fixed_stress && !couple(dt, t1, rep, why)) {
+      if (split == io::SplitScheme::fixed_stress && !couple(dt, t1, r0_step, rep, why)) {
         revert_bonds();
         return false;
       }
@@ -1318,7 +1320,22 @@ struct Simulation::Impl {
   /// pressure, then the flow stage relaxed about it, until the pressure stops moving
   /// (max |p_k+1 - p_k| <= rtol max(max |p|, q_scale)). Converged, the step is the fully
   /// implicit one. False (step rejected) when it does not converge.
-  bool couple(double dt, double t1, StepReport& rep, std::string* why) {
+  /// Each pass's mechanical Newton solves to rtol of the step's first |R_0| (r0_step), not
+  /// of its own |R_0|: a pass only moves the load by the last pressure change, and a tenth
+  /// of a residual that small is below round-off (the mechanical Newton then stalls just
+  /// above its target, 1.5e-7 against 1.4e-7 in example 1's first step).
+  bool couple(double dt, double t1, double r0_step, StepReport& rep, std::string* why) {
+    const solver::NewtonOptions step_options = newton->options();
+    struct Restore {
+      solver::Newton& n;
+      solver::NewtonOptions o;
+      ~Restore() { n.set_options(o); }
+    } restore{*newton, step_options};
+    {
+      auto no = step_options;
+      no.atol = std::max(no.atol, no.rtol * r0_step);
+      newton->set_options(no);
+    }
     const double tol = scene.solver.coupling_rtol;
     double change = 0.0;
     // Aitken's dynamic relaxation of the pressures the mechanics sees (bulk, and fracture

@@ -70,6 +70,12 @@ TEST(ExampleSmoke, ModeI) {
   check_smoke("01-mode-i", "01-mode-i");
 }
 
+// Example 1 with the fixed-stress split (no fracture flow): every coupling pass converges
+// (it failed the first step before the passes solved to the step's first residual).
+TEST(ExampleSmoke, ModeIFixedStress) {
+  check_smoke("01-mode-i", "01-mode-i-fixed-stress");
+}
+
 // Example 2 likewise (with the explicit predictor 1,936 bonds broke at once at t = 6 s).
 TEST(ExampleSmoke, ModeII) {
   check_smoke("02-mode-ii", "02-mode-ii");
