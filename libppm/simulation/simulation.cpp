@@ -724,7 +724,11 @@ struct Simulation::Impl {
     fracture_mass_n = ff->fracture_water_mass(pf);
     fsp.assign(n_points, 0.0);
     gforce.assign(n_bonds, 0);
-    fracture_undrained = s.physics.split == io::SplitScheme::undrained &&
+    // The implicit fracture predictor also serves the fixed-stress split's mechanical
+    // stages (couple()): at a fixed aperture the fracture pressure is too stiff for the
+    // pass-to-pass iteration (example 1: passes alternating 1e3 - 1.2e6 Pa).
+    fracture_undrained = (s.physics.split == io::SplitScheme::undrained ||
+                          s.physics.split == io::SplitScheme::fixed_stress) &&
                          s.physics.fracture_predictor == io::FracturePredictor::implicit;
     if (fracture_undrained) {
       fdq.assign(n_points, 0.0);
@@ -1353,14 +1357,19 @@ struct Simulation::Impl {
         res[i] = p_new[i] - p_tilde[i];
         change = std::max(change, std::abs(res[i]));
       }
-      // Fracture pressures count too; a fracture set that grew needs one more pass.
+      // Fracture pressures count too; a fracture set that grew needs one more pass. With
+      // the implicit fracture predictor on the step's fracture set the mechanical stage
+      // finds p~_f itself (each point's water balance at its trial aperture, with the
+      // latest bulk pressure and along-crack flow): not relaxed.
       bool same_set = true;
+      const bool implicit_f =
+          ff && fracture_undrained && pf_new.size() == fbalance.size() && !fbalance.empty();
       if (ff) {
         same_set = pf_new.size() == pf_tilde.size();
         for (std::size_t f = 0; f < std::min(pf_new.size(), pf_tilde.size()); ++f) {
           pmax = std::max(pmax, std::abs(pf_new[f]));
           change = std::max(change, std::abs(pf_new[f] - pf_tilde[f]));
-          if (same_set) res.push_back(pf_new[f] - pf_tilde[f]);
+          if (same_set && !implicit_f) res.push_back(pf_new[f] - pf_tilde[f]);
         }
       }
       const double scale = std::max({pmax, p_scale, 1e-300});
@@ -1382,7 +1391,20 @@ struct Simulation::Impl {
       res_prev = same_set ? res : std::vector<double>{};
       for (Index i = 0; i < n_points; ++i) base[i] = p_tilde[i] + omega * res[i];
       for (const auto& pc : pressure_bc) base[pc.dof] = p_tilde[pc.dof];
-      if (ff) {
+      if (implicit_f) {
+        // The local balances at the latest bulk pressure and along-crack flow (the load
+        // and its slope follow the trial aperture inside the Newton).
+        const auto& fp = ff->fracture_points();
+        ff->fracture_divergence(pf_new, finflow);
+        for (std::size_t f = 0; f < fbalance.size(); ++f) {
+          fbalance[f].bulk_pressure = p_new[fp[f]];
+          fbalance[f].inflow_n = finflow[f] - model.points.volume[fp[f]] * fsource[f];
+        }
+        pf_tilde = pf_new;
+        set_fracture_load();
+        fracture_load_frozen = false;
+        system->bump_version();
+      } else if (ff) {
         // The mechanics at the latest fracture set and the relaxed fracture pressure.
         if (same_set) {
           for (std::size_t f = 0; f < pf_new.size(); ++f)
@@ -1391,9 +1413,17 @@ struct Simulation::Impl {
           pf_tilde = pf_new;
         }
         set_fracture_load();
+        if (fracture_undrained) {
+          // A fracture set grown in this step: the frozen load of the plain iteration.
+          std::fill(fdq.begin(), fdq.end(), 0.0);
+          fracture_load_frozen = true;
+          system->bump_version();
+        }
       }
-      // The slope is zero: the tangent is unchanged, only the load moves.
+      // Without the implicit fracture load the slope is zero: the tangent is unchanged,
+      // only the load moves.
       auto nr = newton->solve(*system, x);
+      fracture_load_frozen = true;
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;

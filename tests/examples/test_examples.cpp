@@ -70,8 +70,9 @@ TEST(ExampleSmoke, ModeI) {
   check_smoke("01-mode-i", "01-mode-i");
 }
 
-// Example 1 with the fixed-stress split (no fracture flow): every coupling pass converges
-// (it failed the first step before the passes solved to the step's first residual).
+// Example 1 with the fixed-stress split and fracture flow: the coupling converges with the
+// implicit fracture predictor in every pass, and the run gives the undrained split's crack
+// (it failed the first step; golden file "about").
 TEST(ExampleSmoke, ModeIFixedStress) {
   check_smoke("01-mode-i", "01-mode-i-fixed-stress");
 }
