@@ -294,8 +294,10 @@ struct Simulation::Impl {
   Index detached_count = 0;
   StepReport last;
 
-  // Step scratch.
+  // Step scratch (sized once; assign() keeps the capacity).
   std::vector<double> x, f_ext, r, pair_new, w_trial;
+  std::vector<double> x_start;             // x at the start of the step (explicit-load retry)
+  std::vector<std::uint8_t> broken_start;  // bond state at the start of the step
   std::vector<std::uint8_t> newly;
   std::vector<DofCondition> dirichlet;
   std::vector<DofCondition> forces;  // force density * V per dof
@@ -1162,9 +1164,8 @@ struct Simulation::Impl {
         return false;
       }
     }
-    std::vector<std::uint8_t> broken_start;
     const bool staggered = scene.time.staggered && fracture;
-    if (fracture) broken_start = broken;
+    if (fracture) broken_start.assign(broken.begin(), broken.end());  // kept capacity
     auto revert_bonds = [&] {
       if (fracture && broken != broken_start) {
         broken = broken_start;
@@ -1182,7 +1183,7 @@ struct Simulation::Impl {
       }
     };
     Index new_total = 0;
-    const std::vector<double> x_start = fracture_undrained ? x : std::vector<double>{};
+    if (fracture_undrained) x_start.assign(x.begin(), x.end());
     double r0_step = 0.0;  // |R_0| of the step's first mechanical solve (couple())
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(*system, x);
