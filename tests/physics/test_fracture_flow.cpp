@@ -136,6 +136,28 @@ std::vector<double> dense(const CsrMatrix& k) {
   return d;
 }
 
+/// max over r, c of |(f(u + h e_c) - f(u - h e_c))_r / 2h - K[r][c]| for the dense tangent
+/// kd (nd x nd, row-major): `force(uu, f)` evaluates the internal force at uu, with every
+/// load that moves with u re-evaluated there.
+template <class Force>
+double central_difference_error(std::vector<double> uu, double h, const std::vector<double>& kd,
+                                Force&& force) {
+  const Index nd = static_cast<Index>(uu.size());
+  std::vector<double> fp(nd), fmn(nd);
+  double err = 0.0;
+  for (Index c = 0; c < nd; ++c) {
+    const double v = uu[c];
+    uu[c] = v + h;
+    force(uu, fp);
+    uu[c] = v - h;
+    force(uu, fmn);
+    uu[c] = v;
+    for (Index r = 0; r < nd; ++r)
+      err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
+  }
+  return err;
+}
+
 /// Opening displacement: points on the positive side of the line through c with normal
 /// nrm move by +a/2 nrm, the others by -a/2 nrm.
 std::vector<double> opening(const Scene& s, std::array<double, 3> c, std::array<double, 3> nrm,
@@ -629,20 +651,10 @@ TEST(FractureWaterForce, MechanicsKernel) {
   const auto kd = dense(k);
   double err = 0.0, kmax = 0.0;
   for (const double v : kd) kmax = std::max(kmax, std::abs(v));
-  const double h = 1e-7 * d;
-  std::vector<double> fp(nd), fmn(nd);
-  for (Index c = 0; c < nd; ++c) {
-    const double v = uu[c];
-    uu[c] = v + h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, ff.gamma_force(), other}, fp);
-    uu[c] = v - h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, ff.gamma_force(), other}, fmn);
-    uu[c] = v;
-    for (Index r = 0; r < nd; ++r)
-      err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
-  }
+  err = central_difference_error(uu, 1e-7 * d, kd, [&](const auto& at, auto& f) {
+    load_at(at);
+    mech.internal_force(at, ppm::physics::WaterLoad{spu, {}, ff.gamma_force(), other}, f);
+  });
   EXPECT_LT(err / kmax, 1e-6);
   RecordProperty("coupling_tangent_error", sci(err / kmax));
 }
@@ -843,20 +855,10 @@ void check_fracture_load_tangent(int dim, bool crossing) {
   mech.tangent(u, ppm::physics::WaterLoad{sp, {}, flags, q}, k0);
   for (Index p = 0; p < k.nnz(); ++p) kf = std::max(kf, std::abs(k.val[p] - k0.val[p]));
   EXPECT_GT(kf, 1e-6 * kmax);
-  const double h = 1e-7 * d;
-  std::vector<double> fp(nd), fmn(nd), uu = u;
-  for (Index c = 0; c < nd; ++c) {
-    const double v = uu[c];
-    uu[c] = v + h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, flags, q}, fp);
-    uu[c] = v - h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{sp, {}, flags, q}, fmn);
-    uu[c] = v;
-    for (Index r = 0; r < nd; ++r)
-      err = std::max(err, std::abs((fp[r] - fmn[r]) / (2.0 * h) - kd[r * nd + c]));
-  }
+  err = central_difference_error(u, 1e-7 * d, kd, [&](const auto& at, auto& f) {
+    load_at(at);
+    mech.internal_force(at, ppm::physics::WaterLoad{sp, {}, flags, q}, f);
+  });
   EXPECT_LT(err / kmax, 1e-6);
   EXPECT_LT(err, 1e-3 * kf);  // the fracture-load term itself is matched, not only K
   ::testing::Test::RecordProperty("fracture_load_tangent_error", sci(err / kmax));
@@ -1017,20 +1019,10 @@ void check_hanging_points(int dim, bool crossing, bool neo = false) {
   const auto kd = dense(k);
   double err = 0.0, kmax = 0.0;
   for (const double v : kd) kmax = std::max(kmax, std::abs(v));
-  const double h = 1e-7 * d;
-  std::vector<double> fp(nd), fmn(nd), uu = u;
-  for (Index c = 0; c < nd; ++c) {
-    const double v = uu[c];
-    uu[c] = v + h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, flags, qf}, fp);
-    uu[c] = v - h;
-    load_at(uu);
-    mech.internal_force(uu, ppm::physics::WaterLoad{spu, {}, flags, qf}, fmn);
-    uu[c] = v;
-    for (Index row = 0; row < nd; ++row)
-      err = std::max(err, std::abs((fp[row] - fmn[row]) / (2.0 * h) - kd[row * nd + c]));
-  }
+  err = central_difference_error(u, 1e-7 * d, kd, [&](const auto& at, auto& f) {
+    load_at(at);
+    mech.internal_force(at, ppm::physics::WaterLoad{spu, {}, flags, qf}, f);
+  });
   EXPECT_LT(err / kmax, 1e-6) << "dim " << dim
                               << (neo        ? " neo-Hookean"
                                   : crossing ? " crossing"
