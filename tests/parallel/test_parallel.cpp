@@ -453,7 +453,9 @@ TEST(Parallel, FractureFlowAcrossThePartitionMatchesSerial) {
       if (!std::isnan(fs[i]) && std::isnan(initial[i])) ++created[part.owner[i]];
     EXPECT_GT(created[0], 0) << "the crack grew in part 0";
     // Measured (2 ranks): paper 181 + 5 new fracture points by t = 3 s, crossing 36 + 0 by 5 s.
-    if (paper) EXPECT_GT(created[1], 0) << "the crack grew into part 1";
+    if (paper) {
+      EXPECT_GT(created[1], 0) << "the crack grew into part 1";
+    }
     const auto b = par.broken();
     const auto bs = serial.broken();
     EXPECT_TRUE(std::equal(b.begin(), b.end(), bs.begin(), bs.end())) << "same broken-bond set";
@@ -516,8 +518,9 @@ TEST(Parallel, UnsaturatedCoupledMatchesSerial) {
     simulation::Simulation serial(scene, model);
     ParallelSimulation par(scene, model);
     run_both(serial, par, 4, 1.0);
-    if (split == "undrained")
+    if (split == "undrained") {
       EXPECT_GT(serial.last_step().newton_iterations, 1) << "S(p~) p~ is nonlinear in u";
+    }
     EXPECT_LT(measured("unsaturated " + split + ": displacement",
                        rel_diff(serial.displacement(), par.displacement())),
               kTol);
@@ -738,12 +741,17 @@ TEST(ParallelRestart, InterruptedAndRestartedRunEqualsTheUninterruptedOne) {
         }
         EXPECT_LE(rel_diff(it->second, v), kTol) << "/checkpoint/" << name;
       }
-      for (const auto& [name, v] : cs.reals)
-        if (name.rfind("newton_", 0) != 0) EXPECT_EQ(cp.reals.count(name), 1u) << name;
+      for (const auto& [name, v] : cs.reals) {
+        if (name.rfind("newton_", 0) != 0) {
+          EXPECT_EQ(cp.reals.count(name), 1u) << name;
+        }
+      }
       EXPECT_EQ(cp.flags.at("broken"), cs.flags.at("broken"));
-      for (const auto& [name, v] : cs.scalars)
-        if (name.rfind("newton_", 0) != 0)
+      for (const auto& [name, v] : cs.scalars) {
+        if (name.rfind("newton_", 0) != 0) {
           EXPECT_NEAR(cp.scalars.at(name), v, kTol * std::max(1.0, std::abs(v))) << name;
+        }
+      }
     }
     MPI_Barrier(PETSC_COMM_WORLD);
     EXPECT_FALSE(run_case(scene, model, run, true, 0, true));
@@ -830,6 +838,210 @@ TEST(ParallelRestart, PeriodicCheckpointsAndTheTimeTrigger) {
       EXPECT_GE(probe.probes, every ? 9 : 10);                 // steps 4..12 / 2..12 (12 steps)
       EXPECT_FALSE(io::ResultsReader(path).has_checkpoint());  // close() removes it
     }
+    MPI_Barrier(PETSC_COMM_WORLD);
+  }
+}
+
+/// Runs rank 0's checks `f`, an exception being a failure: an ASSERT or a throw leaves `f`,
+/// not the test, so the other ranks are not left waiting at the next barrier.
+template <class F>
+void on_rank0(F&& f) {
+  if (rank() != 0) return;
+  try {
+    f();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "rank 0: " << e.what();
+  }
+}
+
+/// Rank 0's `text` is the same on every rank (collective).
+bool same_on_every_rank(const std::string& text) {
+  long long n = static_cast<long long>(text.size());
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, 0, PETSC_COMM_WORLD);
+  std::string root(static_cast<std::size_t>(n), '\0');
+  if (rank() == 0) root = text;
+  MPI_Bcast(root.data(), static_cast<int>(n), MPI_CHAR, 0, PETSC_COMM_WORLD);
+  int differs = root != text ? 1 : 0, any = 0;
+  MPI_Allreduce(&differs, &any, 1, MPI_INT, MPI_MAX, PETSC_COMM_WORLD);
+  return any == 0;
+}
+
+TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
+  // Issue 9 under MPI: a distributed run whose step cannot be solved (the serial
+  // Failure.* tests' contract) throws the same NumericalError on every rank, naming the
+  // step, the equation, the worst point and the residual history (the serial run names the
+  // same step and point), writes the last good state as /checkpoint with the note
+  // "failure: <report>" (the serial failure checkpoint's content, 1e-9), and continues from
+  // it with restart under settings that succeed.
+  // An ordinary-model plate (the Newton iterates: 2 iterations per step at rtol 1e-10),
+  // pulled at the top; steps 1-4 good, the fault in step 5 (t in (4, 5]):
+  //  - divergence: a jump of 2 mm in the top displacement past t = 4.01 needs 4 Newton
+  //    iterations at any dt; max_iterations 3, max_cutbacks 0. Fixed: max_iterations 30.
+  //  - nan: the top displacement is NaN for t > 4.5 (0*sqrt(4.5 - t)), max_cutbacks 0: the
+  //    residual is not finite at its first evaluation (DistributedNewton::worst's NaN branch:
+  //    the first non-finite dof in the serial numbering over all ranks). Fixed: no NaN term.
+  //  - cutbacks: the divergence with max_cutbacks 2: the tries at dt = 1, 0.5, 0.25 (t = 4.25
+  //    is still past the jump) fail together on every rank.
+  // Without cut-backs the restarted run equals the uninterrupted run of the fixed settings
+  // (dry: bitwise, tolerance 1e-12). A failure checkpoint keeps the cut-back state of the
+  // failed step (simulation.cpp too: dt_current = the smallest dt tried, level =
+  // max_cutbacks), so the restart after cut-backs continues at that dt: there the restarted
+  // distributed run is compared with the serial restart of the same checkpoint (1e-9).
+  struct Case {
+    const char* name;
+    std::string load_bad, load_fixed;
+    int iterations_bad, cutbacks;
+    const char* prefix;   // the report's start: step, cut-backs, equation, time
+    const char* failure;  // the Newton's failure
+  };
+  const std::string jump = "1.0e-6*t + 2.0e-3*step(t - 4.01)";
+  const Case cases[] = {
+      {"divergence", jump, jump, 3, 0,
+       "step 5 failed after 0 cut-backs (smallest dt = 1): mechanical Newton at t = 5 (dt = 1): ",
+       "no convergence in 3 iterations"},
+      {"nan", "1.0e-6*t + 0*sqrt(4.5 - t)", "1.0e-6*t", 30, 0,
+       "step 5 failed after 0 cut-backs (smallest dt = 1): mechanical Newton at t = 5 (dt = 1): ",
+       "residual is not finite"},
+      {"cutbacks", jump, jump, 3, 2,
+       "step 5 failed after 2 cut-backs (smallest dt = 0.25): mechanical Newton at t = 4.25 "
+       "(dt = 0.25): ",
+       "no convergence in 3 iterations"}};
+  auto scene_text = [](const std::string& load, int iterations, int cutbacks) {
+    return test::plate_scene(
+        0.02, 0.02, 0.001, "", test::elastic_material("ordinary_elastic"),
+        "physics: {fluid: none}\nboundary_conditions:\n"
+        "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+        "  - {set: top, displacement: {x: \"1.0e-7*t\", y: \"" +
+            load + "\"}}\ntime: {end: 6, step: 1, max_cutbacks: " + std::to_string(cutbacks) +
+            "}\nsolver: {newton: {rtol: 1.0e-10, max_iterations: " + std::to_string(iterations) +
+            "}, threads: 1}\noutput: {every: 1, checkpoint_minutes: 0}\n");
+  };
+  const std::string dir =
+      std::string(PPM_BINARY_DIR) + "/tests/parallel/failure_np" + std::to_string(size()) + "_";
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const bool cut = c.cutbacks > 0;
+    const auto bad =
+        io::parse_scene_text(scene_text(c.load_bad, c.iterations_bad, c.cutbacks), "bad.yaml");
+    const auto fixed = io::parse_scene_text(scene_text(c.load_fixed, 30, c.cutbacks), "fixed.yaml");
+    const auto model = simulation::build_model(fixed);
+    const std::string run = dir + c.name + "_run.h5", full = dir + c.name + "_full.h5",
+                      ser = dir + c.name + "_serial.h5";
+    for (const auto& f : {run, full, ser}) std::remove(f.c_str());
+    MPI_Barrier(PETSC_COMM_WORLD);
+
+    // The failing distributed run, through the tool's entry (run with a results file).
+    std::string what;
+    int threw = 0;
+    try {
+      ParallelSimulation par(bad, model);
+      simulation::RunOptions ro;
+      ro.output_path = run;
+      par.run(ro);
+    } catch (const NumericalError& e) {
+      threw = 1;
+      what = e.what();
+    } catch (const std::exception& e) {
+      std::cerr << "rank " << rank() << ": " << e.what() << "\n";
+      ADD_FAILURE() << "not a NumericalError: " << e.what();
+    }
+    int threw_all = 0;
+    MPI_Allreduce(&threw, &threw_all, 1, MPI_INT, MPI_SUM, PETSC_COMM_WORLD);
+    EXPECT_EQ(threw_all, size()) << "the NumericalError must reach every rank";
+    EXPECT_TRUE(same_on_every_rank(what)) << "rank " << rank() << ": " << what;
+    const std::string report = what.substr(0, what.find('\n'));
+    EXPECT_EQ(report.rfind(c.prefix, 0), 0u) << what;
+    EXPECT_NE(report.find(c.failure), std::string::npos) << what;
+    EXPECT_NE(what.find("last good state (t = 4.000000 s) written to " + run), std::string::npos)
+        << what;
+    // "; worst residual at point N (x = .., y = ..), component c": the serial run's point.
+    const auto at = report.find("; worst residual at point ");
+    const auto at_end = report.find("; residual history:");
+    EXPECT_NE(at, std::string::npos) << what;
+    EXPECT_NE(at_end, std::string::npos) << what;
+    const std::string worst =
+        at < at_end && at_end != std::string::npos ? report.substr(at, at_end - at) : "?";
+
+    // The serial run of the same scene (rank 0): the same step, failure and point.
+    on_rank0([&] {
+      simulation::Simulation serial(bad, model);
+      simulation::RunOptions ro;
+      ro.output_path = ser;
+      try {
+        serial.run(ro);
+        ADD_FAILURE() << "the serial run must fail too";
+      } catch (const NumericalError& e) {
+        const std::string sw = e.what();
+        EXPECT_EQ(sw.rfind(c.prefix, 0), 0u) << sw;
+        EXPECT_NE(sw.find(c.failure), std::string::npos) << sw;
+        EXPECT_NE(sw.find(worst), std::string::npos) << "distributed: " << worst << "\n" << sw;
+      }
+    });
+
+    // The results file: steps 0-4 and the last good state (step 4) as /checkpoint, with the
+    // serial failure checkpoint's content (the distributed one lacks the kept matrices).
+    on_rank0([&] {
+      io::ResultsReader r(run);
+      EXPECT_EQ(r.steps(), (std::vector<Index>{0, 1, 2, 3, 4}));
+      EXPECT_EQ(r.history().rows(), 4);
+      ASSERT_TRUE(r.has_checkpoint());
+      const auto ck = r.checkpoint();
+      EXPECT_EQ(ck.note, "failure: " + report);
+      EXPECT_EQ(ck.scalars.at("step"), 4.0);
+      EXPECT_EQ(ck.scalars.at("time"), 4.0);
+      EXPECT_EQ(ck.scalars.at("level"), c.cutbacks);
+      EXPECT_EQ(ck.scalars.at("dt_current"), cut ? 0.25 : 1.0);
+      const auto cs = io::ResultsReader(ser).checkpoint();
+      EXPECT_EQ(cs.note.rfind(std::string("failure: ") + c.prefix, 0), 0u) << cs.note;
+      for (const auto& [name, v] : ck.reals) {
+        const auto it = cs.reals.find(name);
+        if (it == cs.reals.end()) {
+          ADD_FAILURE() << "/checkpoint/" << name << " not in the serial checkpoint";
+        } else {
+          EXPECT_LE(rel_diff(it->second, v), kTol) << "/checkpoint/" << name;
+        }
+      }
+      EXPECT_EQ(ck.flags.at("broken"), cs.flags.at("broken"));
+      for (const auto& [name, v] : cs.scalars) {
+        if (name.rfind("newton_", 0) != 0) {
+          EXPECT_NEAR(ck.scalars.at(name), v, kTol * std::max(1.0, std::abs(v))) << name;
+        }
+      }
+      // After cut-backs the reference is the serial restart of this checkpoint.
+      if (cut)
+        std::filesystem::copy_file(run, ser, std::filesystem::copy_options::overwrite_existing);
+    });
+    MPI_Barrier(PETSC_COMM_WORLD);
+
+    // Restart with the fixed settings: completes; without cut-backs equal to the uninterrupted
+    // fixed run, after cut-backs to the serial restart.
+    EXPECT_FALSE(run_case(fixed, model, run, true, 0, true));
+    EXPECT_FALSE(
+        run_case(fixed, model, cut ? ser : full, /*distributed=*/!cut, 0, /*restart=*/cut));
+    on_rank0([&] {
+      const double tol = cut ? kTol : 1e-12;
+      double worst_diff = -1.0;
+      auto diffs = compare_results(cut ? ser : full, run, tol, &worst_diff);
+      // The restarted file keeps the failed run's resolved scene (ResultsWriter::resume).
+      std::erase(diffs, std::string("different resolved scenes"));
+      for (const auto& d : diffs) ADD_FAILURE() << "restart after the failure: " << d;
+      std::cout << "  " << c.name << ": restart after the failure (np " << size() << ") vs "
+                << (cut ? "the serial restart" : "the uninterrupted run")
+                << ", max rel diff = " << worst_diff << "\n";
+      io::ResultsReader r(run);
+      EXPECT_FALSE(r.has_checkpoint());
+      EXPECT_EQ(r.steps().size(), 7u);
+      const auto h = r.history();
+      EXPECT_EQ(h.scalars.at("time").back(), 6.0);
+      if (cut) {
+        // The cut-back state carried: the first restarted step is t = 4.25 (dt = 0.25).
+        ASSERT_GT(h.rows(), 6);
+        EXPECT_EQ(h.scalars.at("dt")[4], 0.25);
+        EXPECT_EQ(h.scalars.at("time")[4], 4.25);
+      } else {
+        EXPECT_EQ(h.rows(), 6);
+      }
+    });
     MPI_Barrier(PETSC_COMM_WORLD);
   }
 }
