@@ -1,1 +1,1 @@
-ppm_add_layer(simulation SOURCES simulation.cpp model_builder.cpp resources.cpp DEPENDS ppm::io ppm::solver ppm::physics)
+ppm_add_layer(simulation SOURCES simulation.cpp scene_physics.cpp model_builder.cpp resources.cpp DEPENDS ppm::io ppm::solver ppm::physics)

@@ -16,6 +16,7 @@
 #include "physics/flow.hpp"
 #include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
+#include "simulation/scene_physics.hpp"
 #include "solver/newton.hpp"
 
 namespace ppm::simulation {
@@ -26,54 +27,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// Critical bond energy density w_cr (design §6.2): (40) in 3D, 3 G_c / (2 delta^3) in 2D,
-/// G_c from a toughness via (41); or calibrated on the lattice: G_c equals w_cr times the
-/// discrete sum of V_i V_j over bonds crossing a unit lattice plane,
-/// d^(dim+1) * sum over stencil offsets with o_y > 0 of o_y.
-double critical_energy(const io::MaterialSpec& m, int dim, double delta, double spacing,
-                       double horizon_ratio) {
-  const auto& f = *m.fracture;
-  const auto& moduli = std::visit([](const auto& mm) { return mm.moduli; }, m.model);
-  double gc = f.energy_release_rate;
-  if (gc <= 0.0 && f.toughness > 0.0) {
-    const double nu = moduli.poisson();
-    gc = f.toughness * f.toughness * (1.0 - nu * nu) / moduli.young();
-  }
-  if (f.calibrate_on_lattice) {
-    const auto stencil = discretization::family_stencil(dim, horizon_ratio);
-    double sum = 0.0;
-    for (const auto& o : stencil)
-      if (o[1] > 0) sum += static_cast<double>(o[1]);
-    return gc / (std::pow(spacing, dim + 1) * sum);
-  }
-  if (dim == 3) return 4.0 * gc / (std::numbers::pi * std::pow(delta, 4));
-  return 3.0 * gc / (2.0 * std::pow(delta, 3));
-}
-
-material::RetentionModel retention_of(const io::Scene& s, const io::MaterialSpec& m) {
-  if (s.physics.fluid == io::FluidPhysics::saturated || !m.fluid)
-    return material::SaturatedRetention{};
-  const auto& r = m.fluid->retention;
-  if (r.model == io::RetentionModel::gardner)
-    return material::Gardner{r.gardner_alpha, r.residual_saturation, r.saturated_saturation};
-  material::VanGenuchten vg;
-  vg.n = r.n;
-  vg.air_entry = r.air_entry;
-  vg.residual_saturation = r.residual_saturation;
-  vg.saturated_saturation = r.saturated_saturation;
-  return vg;
-}
-
-/// sigma'_0 (isotropic, tension positive): the scene's value, or with
-/// zero_total_stress the one that cancels the water force, S(p_0) p_0 (design §6.3).
-double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m) {
-  if (!s.initial.zero_total_stress || s.physics.fluid == io::FluidPhysics::none)
-    return s.initial.effective_stress;
-  const double p0 = s.initial.pore_pressure;
-  const double sat = material::evaluate(retention_of(s, m), p0).saturation;
-  return sat * p0;
 }
 
 struct DofCondition {

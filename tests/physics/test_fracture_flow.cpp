@@ -695,9 +695,13 @@ TEST(UndrainedFracture, KeepsFractureWaterAndSlopeMatchesDifferences) {
         EXPECT_NEAR(r.pressure, exact, 1e-9 * std::abs(exact) + 1e-6);
         EXPECT_EQ(r.load, r.pressure);
       }
-      if (ratio == 1.0) EXPECT_NEAR(r.pressure, pn, 1e-9 * std::abs(pn));
+      if (ratio == 1.0) {
+        EXPECT_NEAR(r.pressure, pn, 1e-9 * std::abs(pn));
+      }
       // Opening at fixed water lowers the pressure.
-      if (ratio > 1.0) EXPECT_LT(r.pressure, pn);
+      if (ratio > 1.0) {
+        EXPECT_LT(r.pressure, pn);
+      }
       const double h = 1e-6 * a;
       const double qp = ff.undrained_fracture(f, fixed_water, a + h, r.pressure).load;
       const double qm = ff.undrained_fracture(f, fixed_water, a - h, r.pressure).load;
@@ -711,7 +715,9 @@ TEST(UndrainedFracture, KeepsFractureWaterAndSlopeMatchesDifferences) {
     const double pfix = -1e4;
     const auto r = ff.undrained_fracture(f, fixed_water, an, pn, &pfix);
     EXPECT_EQ(r.pressure, pfix);
-    if (saturated) EXPECT_EQ(r.d_load_d_aperture, 0.0);
+    if (saturated) {
+      EXPECT_EQ(r.d_load_d_aperture, 0.0);
+    }
     RecordProperty(saturated ? "saturated_slope_error" : "capillary_slope_error", sci(worst_slope));
   }
   // The capillary fracture of an unsaturated soil desaturates instead of cavitating: a
@@ -974,7 +980,9 @@ void check_hanging_points(int dim, bool crossing, bool neo = false) {
   for (const Index k : {p, q}) {
     Index flagged = 0;
     for (Index b = fam.begin(k); b < fam.end(k); ++b) flagged += flags[b] != 0;
-    if (!neo) EXPECT_GT(flagged, 0) << "point " << k;
+    if (!neo) {
+      EXPECT_GT(flagged, 0) << "point " << k;
+    }
   }
   EXPECT_NE(dq[p], 0.0);
 

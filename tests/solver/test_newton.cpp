@@ -53,11 +53,15 @@ class Chain final : public NonlinearSystem {
   bool poison_ = false;
   double noise_ = 0.0;
   std::vector<std::uint8_t> constrained_;
-  double f_;
 
  private:
   Index n_;
   double k_, c_;
+
+ public:
+  double f_;
+
+ private:
   linalg::CsrMatrix pattern_;
 };
 
