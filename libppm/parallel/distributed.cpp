@@ -28,6 +28,21 @@ double max_all(double local) {
   MPI_Allreduce(&local, &out, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
   return out;
 }
+std::string first_message(const std::string& local) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  int mine = local.empty() ? size : rank, first = size;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, PETSC_COMM_WORLD);
+  if (first == size) return {};
+  long long n = rank == first ? static_cast<long long>(local.size()) : 0;
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, first, PETSC_COMM_WORLD);
+  std::string out(static_cast<std::size_t>(n), '\0');
+  if (rank == first) out = local;
+  MPI_Bcast(out.data(), static_cast<int>(n), MPI_CHAR, first, PETSC_COMM_WORLD);
+  return size > 1 ? "rank " + std::to_string(first) + ": " + out : out;
+}
+
 Index sum_all(Index local) {
   long long in = local, out = 0;
   MPI_Allreduce(&in, &out, 1, MPI_LONG_LONG, MPI_SUM, PETSC_COMM_WORLD);

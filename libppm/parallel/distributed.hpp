@@ -159,6 +159,10 @@ class DistributedNewton {
 // Small MPI helpers on PETSC_COMM_WORLD.
 double sum_all(double local);
 double max_all(double local);
+/// Collective: the message of the lowest rank whose `local` is not empty, prefixed with
+/// "rank r: " when the job has several ranks (its point numbers are that rank's local
+/// ones); empty when every rank's is.
+std::string first_message(const std::string& local);
 Index sum_all(Index local);
 
 }  // namespace ppm::parallel

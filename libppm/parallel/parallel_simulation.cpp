@@ -900,10 +900,9 @@ struct ParallelSimulation::Impl {
       } catch (const NumericalError& e) {
         msg = e.what();
       }
-      if (max_all(msg.empty() ? 0.0 : 1.0) > 0) {
-        if (why)
-          *why = "flow predictor at t = " + std::to_string(t1) + ": " +
-                 (msg.empty() ? std::string("fracture flow failed on another rank") : msg);
+      msg = first_message(msg);  // collective: every rank reports the same
+      if (!msg.empty()) {
+        if (why) *why = "flow predictor at t = " + std::to_string(t1) + ": " + msg;
         return false;
       }
       refresh_f(finflow);
@@ -1009,11 +1008,9 @@ struct ParallelSimulation::Impl {
     } catch (const NumericalError& e) {
       msg = e.what();
     }
-    if (max_all(msg.empty() ? 0.0 : 1.0) > 0) {
-      if (why)
-        *why =
-            "flow predictor at t = " + std::to_string(t1) + ": " +
-            (msg.empty() ? std::string("storage coefficient not positive on another rank") : msg);
+    msg = first_message(msg);  // collective: every rank reports the same
+    if (!msg.empty()) {
+      if (why) *why = "flow predictor at t = " + std::to_string(t1) + ": " + msg;
       return false;
     }
     halo_p->update(base);
