@@ -82,8 +82,8 @@ TEST(ExampleSmoke, ModeII) {
   check_smoke("02-mode-ii", "02-mode-ii");
 }
 
-// Example 3 with fracture flow: the flaw's fracture points stay closed under compression and
-// keep the initial suction; no bond breaks at smoke size.
+// Example 3 with fracture flow under vertical compression at d = 2.5 mm: wing cracks from
+// both flaw tips (golden file "about").
 TEST(ExampleSmoke, WingCracks) {
   check_smoke("03-wing-cracks", "03-wing-cracks");
 }
