@@ -1913,6 +1913,14 @@ std::vector<double> ParallelSimulation::dissipated_energy() const {
 std::vector<double> ParallelSimulation::pressure() const {
   return impl_->fluid ? impl_->gather(impl_->p, 1) : std::vector<double>{};
 }
+std::vector<double> ParallelSimulation::effective_stress() const {
+  const auto& s = *impl_;
+  if (s.rigid) return {};
+  // Owned points have complete families (two ghost layers): their F and stress are exact.
+  std::vector<double> local(static_cast<std::size_t>(s.nl) * s.dim * s.dim);
+  s.mech->stress(s.u, local);
+  return s.gather(local, s.dim * s.dim);
+}
 std::vector<double> ParallelSimulation::saturation() const {
   return impl_->fluid ? impl_->gather(impl_->saturation_local(), 1) : std::vector<double>{};
 }
@@ -2052,6 +2060,8 @@ simulation::RunSummary ParallelSimulation::run(const simulation::RunOptions& opt
     if (s.ff && wants(io::FieldName::aperture)) sd.fields["aperture"] = {aperture(), 1};
     if (wants(io::FieldName::dissipated_energy) && s.fracture)
       sd.fields["dissipated_energy"] = {dissipated_energy(), 1};
+    if (!s.rigid && wants(io::FieldName::stress))
+      sd.fields["stress"] = {effective_stress(), s.dim * s.dim};
     if (wants(io::FieldName::broken) || s.fracture) sd.broken = broken();
     on_root([&] { writer->write_step(sd); });
   };

@@ -77,6 +77,8 @@ class ParallelSimulation {
   std::vector<double> dissipated_energy() const;
   std::vector<double> pressure() const;    ///< empty without fluid
   std::vector<double> saturation() const;  ///< empty without fluid
+  /// Simulation::effective_stress, gathered (collective); empty for a rigid skeleton.
+  std::vector<double> effective_stress() const;
   /// p_f per point (NaN where not a fracture point), a_f per point (0 there); empty
   /// without fracture flow. P_f: the global number of fracture unknowns.
   std::vector<double> fracture_pressure() const;

@@ -1758,6 +1758,13 @@ std::vector<double> Simulation::damage() const {
 std::span<const double> Simulation::pressure() const {
   return impl_->p;
 }
+std::vector<double> Simulation::effective_stress() const {
+  const auto& s = *impl_;
+  if (s.rigid) return {};
+  std::vector<double> out(s.n_points * s.dim * s.dim);
+  s.mech->stress(s.u, out);
+  return out;
+}
 std::vector<double> Simulation::saturation() const {
   if (!impl_->fluid) return {};
   std::vector<double> out(impl_->n_points);
@@ -1887,6 +1894,8 @@ RunSummary Simulation::run(const RunOptions& options) {
     if (s.ff && wants(io::FieldName::aperture)) sd.fields["aperture"] = {this->aperture(), 1};
     if (wants(io::FieldName::dissipated_energy) && s.fracture)
       sd.fields["dissipated_energy"] = {s.dissipated, 1};
+    if (!s.rigid && wants(io::FieldName::stress))
+      sd.fields["stress"] = {this->effective_stress(), s.dim * s.dim};
     if (wants(io::FieldName::broken) || s.fracture) sd.broken = s.broken;
     writer->write_step(sd);
   };

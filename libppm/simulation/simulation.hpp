@@ -136,6 +136,11 @@ class Simulation {
   std::span<const double> dissipated_energy() const;  ///< J/m^3 per point
   std::span<const double> pressure() const;           ///< p_w per point [Pa] (empty if dry)
   std::vector<double> saturation() const;             ///< S_r per point (empty if dry)
+  /// Effective stress per point [Pa], row-major dim x dim, tension positive
+  /// (Mechanics::stress: the correspondence P with the initial effective stress, the
+  /// ordinary model's at its nonlocal F, 0 at degenerate points); empty for a rigid
+  /// skeleton. The total stress is this minus S_r p_w on the diagonal.
+  std::vector<double> effective_stress() const;
   /// Fracture pressure p_f per point [Pa]: NaN where a point is not a fracture point;
   /// empty without fracture flow.
   std::vector<double> fracture_pressure() const;

@@ -27,4 +27,4 @@ boundary_conditions:
   - {set: top, displacement: {x: 0, y: "2.0e-6*t"}}
 time: {end: 12, step: 1}
 solver: {newton: {rtol: 1.0e-12, max_iterations: 30}}
-output: {every: 3, fields: [displacement, velocity, damage, dissipated_energy, broken], checkpoint_minutes: 0}
+output: {every: 3, fields: [displacement, velocity, damage, dissipated_energy, broken, stress], checkpoint_minutes: 0}

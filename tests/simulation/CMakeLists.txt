@@ -11,6 +11,9 @@ ppm_add_test(test_fragments SOURCES test_fragments.cpp LIBS ppm::simulation
 # The limiter of the undrained predictor's step-n flux (issue 4).
 ppm_add_test(test_flow_predictor SOURCES test_flow_predictor.cpp LIBS ppm::simulation
              LABELS unit verification)
+# Output fields with meaning (the effective stress).
+ppm_add_test(test_output_fields SOURCES test_output_fields.cpp LIBS ppm::simulation
+             LABELS unit)
 # Solver paths: pcg_bond against CHOLMOD on a cracked 3D block (issue 8).
 ppm_add_test(test_solver_paths SOURCES test_solver_paths.cpp LIBS ppm::simulation
              LABELS unit verification)

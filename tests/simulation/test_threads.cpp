@@ -167,7 +167,9 @@ void expect_equal_runs(const std::string& name, bool saturated, const RunSummary
       EXPECT_LE(relative_difference(v, hb.scalars.at(col)), tol) << "/history/" << col;
     }
   }
-  if (bitwise) EXPECT_EQ(ha.reactions, hb.reactions);
+  if (bitwise) {
+    EXPECT_EQ(ha.reactions, hb.reactions);
+  }
 }
 
 /// One run with 1 thread (one BLAS thread either way), then 2 threads with BLAS pinned
