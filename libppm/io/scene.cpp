@@ -1111,6 +1111,9 @@ const Schema<SolverSpec>& solver_schema() {
                                            {.check = at_least(1)}),
                        number<SolverSpec>("rtol", [](auto& t) -> auto& { return t.coupling_rtol; },
                                           {.check = in_range(0, 1, false, false)})}),
+      number<SolverSpec>("max_water_balance_error",
+                         [](auto& t) -> auto& { return t.max_water_balance_error; },
+                         {.check = in_range(0, 1, false, true)}),
       integer<SolverSpec>("threads", [](auto& t) -> auto& { return t.threads; },
                           {.check = nonnegative()}),
   };

@@ -238,7 +238,11 @@ struct SolverSpec {
   int refactorize_after = 20;        ///< krylov reuse: GMRES iterations before refactorizing
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
-  int threads = 0;                   ///< 0 -> all cores
+  /// A flow stage whose converged water balance is off by more than this (relative to the
+  /// water mass) rejects the step (cut back): a converged Newton does not prove the water
+  /// is conserved when the fracture set or the load changed inside the step.
+  double max_water_balance_error = 1e-4;
+  int threads = 0;  ///< 0 -> all cores
 };
 
 enum class FieldName {

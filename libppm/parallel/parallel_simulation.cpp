@@ -1114,6 +1114,18 @@ struct ParallelSimulation::Impl {
     }
     supplied = sum_all(supplied);
     mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
+    if (!(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
+      // A converged flow stage whose water does not balance (solver.max_water_balance_error):
+      // reject the step so that it is cut back, never accept it silently.
+      if (why) {
+        std::ostringstream os;
+        os << "flow stage at t = " << t1 << " (dt = " << dt
+           << "): the water does not balance (relative error " << mass_error << ", limit "
+           << scene.solver.max_water_balance_error << ": solver.max_water_balance_error)";
+        *why = os.str();
+      }
+      return false;
+    }
     return true;
   }
 

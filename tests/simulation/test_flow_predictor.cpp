@@ -26,8 +26,8 @@ struct PlateRun {
   double p_max = 0.0;
 };
 
-PlateRun run_plate(const std::string& predictor) {
-  const std::string text = R"(ppm: 1
+std::string plate_text(const std::string& predictor, const std::string& solver_extra = "") {
+  return R"(ppm: 1
 dimension: 2
 geometry:
   domain: {box: {min: [0, 0], max: [0.02, 0.02]}}
@@ -45,15 +45,19 @@ materials:
     porosity: 0.3
     fluid: {permeability: 1.0e-14}
 physics: {fluid: saturated, flow_predictor: )" +
-                           predictor + R"(}
+         predictor + R"(}
 boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
   - {set: top, pressure: 1.0e5}
 time: {end: 4, step: 1}
-solver: {newton: {rtol: 1.0e-10, max_iterations: 20}}
+solver: {newton: {rtol: 1.0e-10, max_iterations: 20})" +
+         solver_extra + R"(}
 output: {every: 100, fields: [displacement], checkpoint_minutes: 0}
 )";
-  const auto scene = io::parse_scene_text(text, "plate_" + predictor + ".yaml");
+}
+
+PlateRun run_plate(const std::string& predictor) {
+  const auto scene = io::parse_scene_text(plate_text(predictor), "plate_" + predictor + ".yaml");
   const auto model = build_model(scene);
   Simulation sim(scene, model);
   for (int k = 1; k <= 4; ++k) {
@@ -84,6 +88,28 @@ TEST(FlowPredictor, TheLimiterKeepsAPermeablePlateUnderAPressureConditionPhysica
   // (71) as written: measured 0.64 mm and 1.3e3 J/m after 4 s (limited: 0.53 um, 6.0e-4 J/m).
   EXPECT_GT(paper.u_max, 1e-4);
   EXPECT_GT(paper.energy, 1e2);
+}
+
+// solver.max_water_balance_error: a converged flow stage whose water does not balance to the
+// limit rejects the step (here a limit below round-off, 1e-300, so every step is rejected;
+// the default 1e-4 accepts the same step, whose balance is ~1e-14).
+TEST(FlowPredictor, AWaterBalanceOffByMoreThanTheLimitRejectsTheStep) {
+  for (const bool strict : {false, true}) {
+    const auto scene = io::parse_scene_text(
+        plate_text("limited", strict ? ", max_water_balance_error: 1.0e-300" : ""), "b.yaml");
+    const auto model = build_model(scene);
+    Simulation sim(scene, model);
+    std::string why;
+    const bool ok = sim.advance(1.0, &why);
+    EXPECT_EQ(ok, !strict) << why;
+    if (strict) {
+      EXPECT_NE(why.find("the water does not balance"), std::string::npos) << why;
+      EXPECT_NE(why.find("solver.max_water_balance_error"), std::string::npos) << why;
+      EXPECT_EQ(sim.time(), 0.0) << "the state is unchanged";
+    } else {
+      EXPECT_LT(std::abs(sim.water_balance_error()), 1e-10);
+    }
+  }
 }
 
 }  // namespace
