@@ -1314,6 +1314,9 @@ struct Simulation::Impl {
     // (Irons & Tuck 1969). A fracture set that grew restarts the relaxation.
     std::vector<double> res, res_prev;
     double omega = 1.0;
+    // Set when a pass's implicit fracture load stagnated (a crack past its capillary peak
+    // suction, as in advance()): the step's remaining passes use the relaxed frozen load.
+    bool explicit_f = false;
     for (int k = 1;; ++k) {
       double pmax = 0.0;
       change = 0.0;
@@ -1328,8 +1331,8 @@ struct Simulation::Impl {
       // finds p~_f itself (each point's water balance at its trial aperture, with the
       // latest bulk pressure and along-crack flow): not relaxed.
       bool same_set = true;
-      const bool implicit_f =
-          ff && fracture_undrained && pf_new.size() == fbalance.size() && !fbalance.empty();
+      const bool implicit_f = ff && fracture_undrained && !explicit_f &&
+                              pf_new.size() == fbalance.size() && !fbalance.empty();
       if (ff) {
         same_set = pf_new.size() == pf_tilde.size();
         for (std::size_t f = 0; f < std::min(pf_new.size(), pf_tilde.size()); ++f) {
@@ -1388,12 +1391,27 @@ struct Simulation::Impl {
       }
       // Without the implicit fracture load the slope is zero: the tangent is unchanged,
       // only the load moves.
+      if (implicit_f) x_start.assign(x.begin(), x.end());
       auto nr = newton->solve(*system, x);
       fracture_load_frozen = true;
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
       rep.coupling_iterations++;
+      if (!nr.converged && implicit_f) {
+        // advance()'s explicit-load retry, in a coupling pass: the fracture load frozen at
+        // the flow stage's p_f, the pass solved again from where it started.
+        explicit_f = true;
+        rep.explicit_fracture_load = true;
+        set_fracture_load();
+        std::fill(fdq.begin(), fdq.end(), 0.0);
+        system->bump_version();
+        x.assign(x_start.begin(), x_start.end());
+        nr = newton->solve(*system, x);
+        rep.newton_iterations += nr.iterations;
+        rep.factorizations += nr.factorizations;
+        rep.linear_iterations += nr.linear_iterations;
+      }
       if (!nr.converged) {
         if (why)
           *why = "mechanical Newton in coupling iteration " + std::to_string(k) +
