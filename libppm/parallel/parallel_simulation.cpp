@@ -1218,15 +1218,7 @@ struct ParallelSimulation::Impl {
     for (Index i : lm.owned_points)
       for (Index b = fam.begin(i); b < fam.end(i); ++b)
         if (broken[b]) mine.push_back(static_cast<long long>(lm.global_bond[b]));
-    int count = static_cast<int>(mine.size());
-    std::vector<int> counts(size), displs(size, 0);
-    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
-    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
-    const int total = displs[size - 1] + counts[size - 1];
-    std::vector<long long> all(total);
-    MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
-                   MPI_LONG_LONG, PETSC_COMM_WORLD);
-    bond_bytes += 8L * (total - count);
+    const auto all = allgather_ids(mine, bond_bytes);
     std::vector<std::uint8_t> gbroken(model.family.num_bonds(), 0);
     for (long long gb : all) gbroken[static_cast<Index>(gb)] = 1;
     const auto g = discretization::detached_points(model.family, gbroken, anchored_global);
@@ -1296,15 +1288,8 @@ struct ParallelSimulation::Impl {
           mine.push_back(static_cast<long long>(lm.global_bond[b]));
       }
     }
-    int count = static_cast<int>(mine.size());
-    std::vector<int> counts(size), displs(size, 0);
-    MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, PETSC_COMM_WORLD);
-    for (int q = 1; q < size; ++q) displs[q] = displs[q - 1] + counts[q - 1];
-    const int total = displs[size - 1] + counts[size - 1];
-    std::vector<long long> all(total);
-    MPI_Allgatherv(mine.data(), count, MPI_LONG_LONG, all.data(), counts.data(), displs.data(),
-                   MPI_LONG_LONG, PETSC_COMM_WORLD);
-    bond_bytes += 8L * (total - count);
+    const auto all = allgather_ids(mine, bond_bytes);
+    const auto total = static_cast<Index>(all.size());
     for (long long gb : all) {
       const auto it = local_bond_of_global.find(static_cast<Index>(gb));
       if (it == local_bond_of_global.end()) continue;

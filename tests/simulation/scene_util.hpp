@@ -26,4 +26,42 @@ inline std::string elastic_material(const std::string& model = "correspondence_e
          "porosity: 0.0\n";
 }
 
+/// tests/parallel/fracture_plate.yaml's saturated plate (30 x 30 mm, d = 1 mm, the crack cut
+/// through the left edge, fracture flow on) with physics.fracture_force `force`, the
+/// unlimited flow predictor (flow_predictor: paper, whose explicit flux makes the crack run:
+/// the scenario of the hanging-point and fragment tests) and time.end `end` (1 s steps).
+inline std::string shattering_fracture_plate(const std::string& force, int end) {
+  return R"(ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.03, 0.03]}}
+  spacing: 0.001
+  horizon_ratio: 3
+  cracks:
+    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}
+  sets:
+    bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}
+    top: {box: {min: [-1, 0.02899], max: [2, 2]}}
+materials:
+  rock:
+    model: correspondence_elastic
+    bulk_modulus: 1.0e9
+    shear_modulus: 0.6e9
+    solid_density: 2000
+    porosity: 0.3
+    fluid: {permeability: 1.0e-14}
+    fracture: {energy_release_rate: 2.0}
+physics: {fluid: saturated, fracture_flow: true, fracture_force: )" +
+         force + R"(, flow_predictor: paper}
+boundary_conditions:
+  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
+  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}
+time: {end: )" +
+         std::to_string(end) +
+         R"(, step: 1}
+solver: {newton: {rtol: 1.0e-11, max_iterations: 30}, factorization: {reuse: exact}}
+output: {every: 5, fields: [displacement], checkpoint_minutes: 0}
+)";
+}
+
 }  // namespace ppm::test

@@ -616,34 +616,7 @@ TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithTheImplicitFracturePred
 // The crack grows this fast only with the unlimited flow predictor (physics.flow_predictor:
 // paper, kept for the scenario); with the default limiter no bond breaks by t = 5 s.
 TEST(FractureFlowRun, CrossingFractureForceRunsPastTheMouthsHangingCorners) {
-  const std::string text = R"(ppm: 1
-dimension: 2
-geometry:
-  domain: {box: {min: [0, 0], max: [0.03, 0.03]}}
-  spacing: 0.001
-  horizon_ratio: 3
-  cracks:
-    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}
-  sets:
-    bottom: {box: {min: [-1, -1], max: [2, 0.00101]}}
-    top: {box: {min: [-1, 0.02899], max: [2, 2]}}
-materials:
-  rock:
-    model: correspondence_elastic
-    bulk_modulus: 1.0e9
-    shear_modulus: 0.6e9
-    solid_density: 2000
-    porosity: 0.3
-    fluid: {permeability: 1.0e-14}
-    fracture: {energy_release_rate: 2.0}
-physics: {fluid: saturated, fracture_flow: true, fracture_force: crossing, flow_predictor: paper}
-boundary_conditions:
-  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}
-  - {set: top, displacement: {x: 0, y: "2.0e-6*t"}, pressure: 0}
-time: {end: 5, step: 1}
-solver: {newton: {rtol: 1.0e-11, max_iterations: 30}, factorization: {reuse: exact}}
-output: {every: 5, fields: [displacement], checkpoint_minutes: 0}
-)";
+  const std::string text = test::shattering_fracture_plate("crossing", 5);
   const auto scene = io::parse_scene_text(text, "fracture_plate_crossing.yaml");
   const auto model = build_model(scene);
   Simulation sim(scene, model);
