@@ -287,6 +287,20 @@ struct Mechanics::Impl {
   mutable std::vector<std::vector<Index>> slot;
   mutable std::vector<std::vector<double>> rowbuf;
 
+  // Tangent cache. Where every point is small-strain correspondence or a degenerate
+  // point's springs and the water load carries no slope (no undrained or fracture
+  // predictor tangent), K depends on the bond state alone: tangent() then re-assembles
+  // only the rows whose point or a neighbour changed state since the last assembly (a
+  // few hundred rows when a crack tip advances) and copies the rest from the cache. A row
+  // is assembled by the same code in the same order either way, so the result equals a
+  // full assembly bitwise (restarted runs, which start from a full one, stay bitwise).
+  mutable std::vector<double> kcache;  ///< [nnz] K of the current bond state
+  mutable bool kcache_valid = false;
+  mutable std::vector<std::uint8_t> kdirty;  ///< [n] state changed since kcache
+  mutable std::vector<Index> krows;          ///< scratch: the rows to re-assemble
+  mutable Index krows_last = 0;              ///< points assembled by the last tangent()
+  bool linear_tangent = false;               ///< no ordinary or neo-Hookean point
+
   Impl(const discretization::Points& p, const discretization::Family& f,
        std::vector<MechanicsMaterial> materials, std::vector<std::int32_t> mop, MechanicsOptions o);
 
@@ -306,8 +320,14 @@ struct Mechanics::Impl {
   void pair_forces(const double* u, bool total, double* out) const;
   template <int D>
   void energy(const double* u, double* w) const;
+  /// Rows of `rows` (all points when null) of K into k.val.
   template <int D>
-  void tangent_rows(linalg::CsrMatrix& k) const;
+  void tangent_rows(linalg::CsrMatrix& k, const std::vector<Index>* rows) const;
+  template <int D>
+  void tangent_row(Index i, linalg::CsrMatrix& k) const;
+  /// K into k: from the cache where it is valid (see kcache), else in full.
+  template <int D>
+  void assemble_tangent(linalg::CsrMatrix& k) const;
   template <int D>
   void own_tangent(Index i, double fac, double* buf, const Index* slot_of) const;
   template <int D>
@@ -563,9 +583,11 @@ void Mechanics::Impl::update_all() {
   }
   degenerate.points.clear();
   any_hanging = false;
+  linear_tangent = true;
   for (Index i = 0; i < n; ++i) {
     if (!shape_ok[i]) degenerate.points.push_back(i);
     any_hanging = any_hanging || hanging[i];
+    linear_tangent = linear_tangent && (kind[i] == Kind::small || kind[i] == Kind::spring);
   }
   // hw without the bonds that carry no water force (0 at a hanging point); the points
   // with no hanging neighbour keep update_point's value bitwise.
@@ -1347,32 +1369,82 @@ void Mechanics::Impl::build_pattern() const {
 }
 
 template <int D>
-void Mechanics::Impl::tangent_rows(linalg::CsrMatrix& k) const {
+void Mechanics::Impl::tangent_row(Index i, linalg::CsrMatrix& k) const {
   constexpr int D2 = D * D;
   const double* vol = pts.volume.data();
+  const int t = thread_id();
+  Index* slot_of = slot[t].data();
+  double* buf = rowbuf[t].data();
+  const Index a0 = adj_off[i];
+  const Index na = adj_off[i + 1] - a0;
+  for (Index s = 0; s < na; ++s) slot_of[adj[a0 + s]] = s;
+  std::fill(buf, buf + na * D2, 0.0);
+  const double vi = vol[i];
+  own_tangent<D>(i, -vi, buf, slot_of);
+  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+    const Index j = fam.neighbors[b];
+    neighbor_tangent<D>(j, fam.reverse[b], vi * vol[j], buf, slot_of);
+  }
+  if (has_dsp) coupling_tangent<D>(i, buf, slot_of);
+  if (fdq) fracture_tangent<D>(i, buf, slot_of);
+  for (int x = 0; x < D; ++x) {
+    double* out = k.val.data() + k.row_ptr[i * D + x];
+    for (Index s = 0; s < na; ++s)
+      for (int q = 0; q < D; ++q) out[s * D + q] = buf[s * D2 + x * D + q];
+  }
+}
+
+template <int D>
+void Mechanics::Impl::tangent_rows(linalg::CsrMatrix& k, const std::vector<Index>* rows) const {
+  const Index count = rows ? static_cast<Index>(rows->size()) : n;
 #pragma omp parallel for num_threads(nt) schedule(dynamic, 16)
-  for (Index i = 0; i < n; ++i) {
-    const int t = thread_id();
-    Index* slot_of = slot[t].data();
-    double* buf = rowbuf[t].data();
-    const Index a0 = adj_off[i];
-    const Index na = adj_off[i + 1] - a0;
-    for (Index s = 0; s < na; ++s) slot_of[adj[a0 + s]] = s;
-    std::fill(buf, buf + na * D2, 0.0);
-    const double vi = vol[i];
-    own_tangent<D>(i, -vi, buf, slot_of);
-    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-      const Index j = fam.neighbors[b];
-      neighbor_tangent<D>(j, fam.reverse[b], vi * vol[j], buf, slot_of);
+  for (Index r = 0; r < count; ++r) tangent_row<D>(rows ? (*rows)[r] : r, k);
+}
+
+template <int D>
+void Mechanics::Impl::assemble_tangent(linalg::CsrMatrix& k) const {
+  const bool cacheable = linear_tangent && !has_dsp && !fdq;
+  if (!cacheable) {
+    kcache_valid = false;
+    kcache.clear();
+    kcache.shrink_to_fit();
+    tangent_rows<D>(k, nullptr);
+    krows_last = n;
+    return;
+  }
+  if (kcache_valid) {
+    // Row i reads the states of i and of its family (own_tangent, neighbor_tangent).
+    krows.clear();
+    for (Index i = 0; i < n; ++i) {
+      bool touched = kdirty[i] != 0;
+      for (Index b = fam.begin(i); b < fam.end(i) && !touched; ++b)
+        touched = kdirty[fam.neighbors[b]] != 0;
+      if (touched) krows.push_back(i);
     }
-    if (has_dsp) coupling_tangent<D>(i, buf, slot_of);
-    if (fdq) fracture_tangent<D>(i, buf, slot_of);
-    for (int x = 0; x < D; ++x) {
-      double* out = k.val.data() + k.row_ptr[i * D + x];
-      for (Index s = 0; s < na; ++s)
-        for (int q = 0; q < D; ++q) out[s * D + q] = buf[s * D2 + x * D + q];
+    if (2 * static_cast<Index>(krows.size()) < n) {
+      tangent_rows<D>(k, &krows);
+      // k holds the new rows; the rest come from the cache, and the cache takes the new.
+      std::size_t next = 0;
+      for (Index i = 0; i < n; ++i) {
+        const Index lo = k.row_ptr[i * D], hi = k.row_ptr[(i + 1) * D];
+        double* kv = k.val.data();
+        if (next < krows.size() && krows[next] == i) {
+          std::copy(kv + lo, kv + hi, kcache.data() + lo);
+          ++next;
+        } else {
+          std::copy(kcache.data() + lo, kcache.data() + hi, kv + lo);
+        }
+      }
+      std::fill(kdirty.begin(), kdirty.end(), 0);
+      krows_last = static_cast<Index>(krows.size());
+      return;
     }
   }
+  tangent_rows<D>(k, nullptr);
+  kcache.assign(k.val.begin(), k.val.end());
+  kcache_valid = true;
+  kdirty.assign(n, 0);
+  krows_last = n;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1402,6 +1474,11 @@ const DegeneratePoints& Mechanics::update_bonds(std::span<const std::uint8_t> br
   if (static_cast<Index>(broken.size()) != m.nb) {
     throw InputError("", "mechanics: bond state must have one flag per bond");
   }
+  if (m.kcache_valid) {
+    for (Index i = 0; i < m.n; ++i)
+      for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b)
+        if ((m.broken[b] != 0) != (broken[b] != 0)) m.kdirty[i] = 1;
+  }
   for (Index b = 0; b < m.nb; ++b) m.broken[b] = broken[b] ? 1 : 0;
   m.update_all();
   return m.degenerate;
@@ -1423,6 +1500,7 @@ void Mechanics::set_detached_points(std::span<const std::uint8_t> detached) {
     m.detached.assign(m.n, 0);
     for (Index i = 0; i < m.n; ++i) m.detached[i] = detached[i] ? 1 : 0;
   }
+  m.kcache_valid = false;
   m.update_all();
 }
 
@@ -1487,11 +1565,15 @@ void Mechanics::tangent(std::span<const double> u, const WaterLoad& water,
   }
   if (m.dim == 2) {
     m.evaluate<2>(u.data(), true, false);
-    m.tangent_rows<2>(k);
+    m.assemble_tangent<2>(k);
   } else {
     m.evaluate<3>(u.data(), true, false);
-    m.tangent_rows<3>(k);
+    m.assemble_tangent<3>(k);
   }
+}
+
+Index Mechanics::tangent_points_assembled() const {
+  return impl_->krows_last;
 }
 
 void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> out) const {

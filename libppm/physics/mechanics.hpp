@@ -121,7 +121,14 @@ class Mechanics {
   const linalg::CsrMatrix& tangent_pattern() const;
 
   /// K = d f_int / d u at u, written into `k` (which must have tangent_pattern()).
+  /// Where K depends on the bond state alone (every point small-strain correspondence or
+  /// springs, no undrained or fracture slope in `water`) only the rows of points whose
+  /// state or a neighbour's changed since the last call are re-assembled and the others
+  /// copied from a cache of K (nnz doubles); the values equal a full assembly bitwise.
   void tangent(std::span<const double> u, const WaterLoad& water, linalg::CsrMatrix& k) const;
+
+  /// Points whose rows the last tangent() assembled (num_points() when in full).
+  Index tangent_points_assembled() const;
 
   /// Per bond b = (i -> j), the effective pair force (Tbar_ij - Tbar_ji) [N/m^6 * ...:
   /// force density per unit volume squared] into out[b*dim + c]. This is the force

@@ -63,11 +63,14 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
   if (!scene.physics.rigid_skeleton) {
     // Tangent: every point within 2 delta (the correspondence stencil), dim^2 entries
     // per block, 8 bytes value + 8 bytes column index, held three times (the operator's
-    // pattern, the Newton Jacobian, the direct solver's copy of one triangle ~ 1/2).
-    const double stencil2 = static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
+    // pattern, the Newton Jacobian, the direct solver's copy of one triangle ~ 1/2), plus
+    // the mechanics operator's cache of the values (8 bytes; kept where the tangent
+    // depends on the bond state alone, physics::Mechanics::tangent).
+    const double stencil2 =
+        static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
     const double nnz = n * stencil2 * dim * dim;
     e.tangent_nonzeros = static_cast<Index>(std::min(nnz, 9.0e18));
-    e.tangent_bytes = nnz * 16.0 * 2.5;
+    e.tangent_bytes = nnz * (16.0 * 2.5 + 8.0);
     // Direct factor: nested-dissection fill of a lattice graph, nnz(L) ~ c * n_dof *
     // stencil * log2(n_dof) in 2D and ~ n_dof^(4/3) * stencil in 3D (measured ratios on
     // our 2D lattices are 3-6x nnz(A)/2).

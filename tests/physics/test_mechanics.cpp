@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -724,6 +725,68 @@ TEST(MechanicsThreads, DeterministicAcrossThreadCounts) {
   }
   EXPECT_EQ(forces[0], forces[1]);
   EXPECT_EQ(tangents[0], tangents[1]);
+}
+
+// ---------------------------------------------------------------------------------------
+// Tangent cache: after bonds break, a dry small-strain tangent re-assembles only the rows
+// near the change, and equals a full assembly of the new bond state bitwise.
+
+void check_tangent_cache(int dim) {
+  const double d = 0.01;
+  const Scene s = dim == 2 ? make_scene(2, {24, 20, 1}, d, 3.0) : make_scene(3, {10, 9, 8}, d, 2.0);
+  const Family& f = s.family;
+  const Index n = s.points.size();
+  const auto sigma0 = symmetric_stress(dim, 1.0e5, 41);
+  const auto mat = correspondence(1.0, StrainMeasure::small, Influence::linear, sigma0);
+  std::vector<std::uint8_t> broken(f.num_bonds(), 0);
+  Mechanics m = make(s, {mat});
+  CsrMatrix k = m.tangent_pattern();
+  m.tangent(random_vector(n * dim, 0.01 * d, 3), {}, k);
+  EXPECT_EQ(m.tangent_points_assembled(), n);
+  // A crack tip advancing: the bonds of one point and its right neighbour, and every bond
+  // but one of a third point (degenerate: springs).
+  const Index p = n / 2 + 2, q = p + 1, r = p + 3;
+  for (Index b = f.begin(p); b < f.end(p); b += 2) break_bond(f, broken, b);
+  for (Index b = f.begin(q); b < f.end(q); b += 3) break_bond(f, broken, b);
+  for (Index b = f.begin(r) + 1; b < f.end(r); ++b) break_bond(f, broken, b);
+  m.update_bonds(broken);
+  ASSERT_FALSE(m.degenerate_points().points.empty());
+  // The caller's copy may have been changed in place (Dirichlet rows): it is not read.
+  std::fill(k.val.begin(), k.val.end(), std::numeric_limits<double>::quiet_NaN());
+  m.tangent(random_vector(n * dim, 0.01 * d, 5), {}, k);
+  EXPECT_GT(m.tangent_points_assembled(), 0);
+  EXPECT_LT(m.tangent_points_assembled(), n / 2);
+  Mechanics fresh = make(s, {mat});
+  fresh.update_bonds(broken);
+  CsrMatrix kf = fresh.tangent_pattern();
+  fresh.tangent(random_vector(n * dim, 0.01 * d, 7), {}, kf);
+  EXPECT_EQ(k.val, kf.val);
+  // No change: every row from the cache.
+  m.tangent(random_vector(n * dim, 0.01 * d, 9), {}, k);
+  EXPECT_EQ(m.tangent_points_assembled(), 0);
+  EXPECT_EQ(k.val, kf.val);
+  // An undrained slope makes K depend on the water load: assembled in full.
+  const std::vector<double> sp(n, 1.0e4), dsp(n, 2.0e6);
+  WaterLoad w;
+  w.saturation_pressure = sp;
+  w.d_saturation_pressure_d_volumetric_strain = dsp;
+  m.tangent(random_vector(n * dim, 0.01 * d, 9), w, k);
+  EXPECT_EQ(m.tangent_points_assembled(), n);
+  EXPECT_NE(k.val, kf.val);
+  // The ordinary model's tangent moves with u: never cached.
+  Mechanics o = make(s, {ordinary(Influence::constant, sigma0)});
+  CsrMatrix ko = o.tangent_pattern();
+  o.tangent(random_vector(n * dim, 0.01 * d, 3), {}, ko);
+  o.tangent(random_vector(n * dim, 0.01 * d, 3), {}, ko);
+  EXPECT_EQ(o.tangent_points_assembled(), n);
+}
+
+TEST(MechanicsTangentCache, RowsNearBrokenBondsEqualAFullAssemblyBitwise2D) {
+  check_tangent_cache(2);
+}
+
+TEST(MechanicsTangentCache, RowsNearBrokenBondsEqualAFullAssemblyBitwise3D) {
+  check_tangent_cache(3);
 }
 
 }  // namespace
