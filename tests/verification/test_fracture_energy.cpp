@@ -42,9 +42,12 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
-StripResult run_strip(int m) {
+/// Strip of rows = rows_per_m * m rows of points and cols = cols_per_row * rows columns;
+/// the samples are taken while the tip is between a0 + h/2 and l - end_margin h, and the
+/// run stops there (end_margin 0: at 2 delta from the end).
+StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double end_margin = 0.0) {
   const double d = 1.0e-3;
-  const int rows = 8 * m, cols = 4 * rows;
+  const int rows = rows_per_m * m, cols = cols_per_row * rows;
   const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, row = 1.01 * d;
   const double mod = kBulk + 4.0 * kShear / 3.0;
   // Critical opening of this lattice: the prescribed rows are the outermost rows of cell
@@ -92,12 +95,14 @@ StripResult run_strip(int m) {
   std::cout << "strip m = " << m << ": first breakage at Delta / Delta_c = " << sim.time() << "\n";
   std::vector<double> xs, ds, ws;
   double drive = 0.0;
-  for (int k = 0; k < 20 * cols && tip() < l - 2 * m * d; ++k) {
+  const double x_end = end_margin > 0.0 ? l - end_margin * h : l - h / 2;
+  const double x_stop = end_margin > 0.0 ? x_end : l - 2 * m * d;
+  for (int k = 0; k < 20 * cols && tip() < x_stop; ++k) {
     // Keep loading slowly until the crack runs on its own.
     const Index before = sim.broken_bond_count();
     EXPECT_TRUE(sim.advance(sim.last_step().new_broken_bonds > 0 ? 1e-9 : 0.0005));
     const double x = tip();
-    if (sim.broken_bond_count() > before && x > a0 + h / 2 && x < l - h / 2) {
+    if (sim.broken_bond_count() > before && x > a0 + h / 2 && x < x_end) {
       xs.push_back(x);
       ds.push_back(sim.external_work() - sim.stored_energy());
       ws.push_back(sim.dissipated_energy_total());
@@ -118,42 +123,50 @@ StripResult run_strip(int m) {
   return res;
 }
 
-// Measured (Release, critical opening of the lattice as above): m = 3: first breakage at
-// G = 0.85 G_c, the crack runs at a mean G(Delta) = 1.258 G_c, D / (G_c da) = 1.233,
-// sum w V V / (G_c da) = 1.085; m = 4: first breakage at 0.72 G_c, runs at 1.172 G_c,
-// D / (G_c da) = 1.133, sum w V V / (G_c da) = 1.048. D equals the running load G(Delta)
-// (which does not depend on the crack-front definition) to 2-3 %: the energy audit and
-// the slope are right and D is what the lattice dissipates. At m = 3 the calibration is
-// not the cause either: the lattice count 18 d^3 equals the integral (2/3) delta^3, so
-// calibrate_on_lattice changes nothing. The excess is lattice trapping of the brittle
-// bond law: 8.5 % of G_c is bond energy above the line count (bonds overshoot w_cr
-// within a step, or break off the crack line), the other 15 % is elastic energy released
-// by the quasi-static relaxation after each bond snaps, booked in no bond; both shrink
-// with m. At m = 3 the 15 % on D is therefore NOT met: D is asserted within 25 %
-// and against the running load within 5 %; the bond sum within 15 % at both m; D within
-// 15 % at m = 4.
-TEST(FractureEnergy, SteadyCrackGrowthM3) {
-  const auto r = run_strip(3);
-  std::cout << "strip m = 3: " << r.points << " points, " << r.samples
+// Measured on the long strip (8m rows, 32m columns, samples from a0 + h/2 to l - h/2,
+// Release): m = 3: first breakage at G = 0.85 G_c, the crack runs at a mean G(Delta) =
+// 1.258 G_c, D / (G_c da) = 1.233, sum w V V / (G_c da) = 1.085; m = 4: first breakage
+// at 0.72 G_c, runs at 1.172 G_c, D / (G_c da) = 1.133, sum w V V / (G_c da) = 1.048 (153 s
+// at 1 thread). D equals the running load G(Delta) (which does not depend on the
+// crack-front definition) to 2-3 %: the energy audit and the slope are right and D is what
+// the lattice dissipates. At m = 3 the calibration is not the cause either: the lattice
+// count 18 d^3 equals the integral (2/3) delta^3, so calibrate_on_lattice changes nothing.
+// The excess is lattice trapping of the brittle bond law: 8.5 % of G_c is bond energy
+// above the line count (bonds overshoot w_cr within a step, or break off the crack line),
+// the other 15 % is elastic energy released by the quasi-static relaxation after each bond
+// snaps, booked in no bond; both shrink with m.
+//
+// The tests run the short strip (6m rows, 18m columns, samples and run from a0 + h/2 to
+// l - h: a window of 5 delta at every m), 5x cheaper at m = 4: m = 3: D / (G_c da) =
+// 1.191, bonds 1.066, running load 1.221 (7 s); m = 4: 1.091, 1.037, 1.137 (31 s); m = 5:
+// 1.042, 1.023, 1.118 (122 s, 1 thread, busy machine). The 15 % on D holds at
+// m = 4 and m = 5 and NOT at m = 3 (asserted within 25 % there, documenting the trapping);
+// the bond sum within 15 % at every m. D against the running load: 2.5 / 4.1 / 6.8 % at
+// m = 3 / 4 / 5 (3.3 % at m = 4 on the long strip: the window ends h from the far end of
+// a short strip, where the energy ahead of the tip is no longer that of the uniform
+// far field), asserted within 8 %.
+void check_strip(int m, double d_band) {
+  const auto r = run_strip(m, 6, 3, 1.0);
+  std::cout << "strip m = " << m << ": " << r.points << " points, " << r.samples
             << " samples, D / (G_c da) = " << r.d_per_length / kGc
             << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc
             << ", running load G(Delta) / G_c = " << r.drive << " (" << r.seconds << " s)\n";
-  ASSERT_GE(r.samples, 5);
-  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.05);
-  EXPECT_NEAR(r.d_per_length / kGc, 1.0, 0.25);
+  ASSERT_GE(r.samples, 50);
+  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.08);
+  EXPECT_NEAR(r.d_per_length / kGc, 1.0, d_band);
   EXPECT_NEAR(r.bonds_per_length / kGc, 1.0, 0.15);
 }
 
+TEST(FractureEnergy, SteadyCrackGrowthM3) {
+  check_strip(3, 0.25);
+}
+
 TEST(FractureEnergy, SteadyCrackGrowthM4) {
-  const auto r = run_strip(4);
-  std::cout << "strip m = 4: " << r.points << " points, " << r.samples
-            << " samples, D / (G_c da) = " << r.d_per_length / kGc
-            << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc
-            << ", running load G(Delta) / G_c = " << r.drive << " (" << r.seconds << " s)\n";
-  ASSERT_GE(r.samples, 5);
-  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.05);
-  EXPECT_NEAR(r.d_per_length / kGc, 1.0, 0.15);
-  EXPECT_NEAR(r.bonds_per_length / kGc, 1.0, 0.15);
+  check_strip(4, 0.15);
+}
+
+TEST(FractureEnergy, SteadyCrackGrowthM5) {
+  check_strip(5, 0.15);
 }
 
 }  // namespace
