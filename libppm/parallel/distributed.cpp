@@ -391,7 +391,8 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
   double nrm = norm(r_, constrained);
   report.initial_residual = nrm;
   report.residuals.push_back(nrm);
-  const double target = std::max(options_.rtol * nrm, options_.atol);
+  const double target =
+      std::max(options_.rtol * std::min(nrm, options_.reference_max), options_.atol);
   int since_factorization = 0;
   for (int k = 0;; ++k) {
     if (!std::isfinite(nrm)) {

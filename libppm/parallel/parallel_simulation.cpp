@@ -1060,6 +1060,12 @@ struct ParallelSimulation::Impl {
     auto no = nt.options();
     no.atol = 1e-14 * volume_total;
     no.roundoff_rtol = 1e-3;  // as simulation.cpp's flow stage
+    // Water balance over the owned points (ghosts masked out: no pore space); the water at
+    // the step's start caps the reference of rtol, as in simulation.cpp.
+    std::vector<double> mask0(nl), mask1(nl);
+    for (Index i = 0; i < nl; ++i) mask0[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
+    const double m0 = sum_all(flow->water_mass(p, mask0)) + (ff ? fracture_mass_n : 0.0);
+    no.reference_max = std::max(std::abs(m0) / rho_w, no.atol);
     nt.set_options(no);
     const auto nr = nt.solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
     flow_iterations = nr.iterations;
@@ -1098,14 +1104,8 @@ struct ParallelSimulation::Impl {
     } else {
       flow->residual(p_new, fs, flow_r);
     }
-    // Water balance over the owned points (ghosts masked out: no pore space).
-    std::vector<double> mask0(nl), mask1(nl);
-    for (Index i = 0; i < nl; ++i) {
-      mask0[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
-      mask1[i] = lm.owned[i] ? eps_v[i] + deps_flow[i] : ghost_mask[i];
-    }
+    for (Index i = 0; i < nl; ++i) mask1[i] = lm.owned[i] ? eps_v[i] + deps_flow[i] : ghost_mask[i];
     const double m1 = sum_all(flow->water_mass(p_new, mask1)) + m1_fracture;
-    const double m0 = sum_all(flow->water_mass(p, mask0)) + (ff ? fracture_mass_n : 0.0);
     double supplied = supplied_fracture;
     const auto& cons = flow_system->constrained();
     for (Index i : lm.owned_points) {
@@ -1345,9 +1345,13 @@ struct ParallelSimulation::Impl {
     fs.source = source;
     flow_system->set_step(fs);
     p_new = p_tilde;
+    std::vector<double> mask(nl);
+    for (Index i = 0; i < nl; ++i) mask[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
+    const double m0 = sum_all(flow->water_mass(p, mask));
     auto no = flow_newton->options();
     no.atol = 1e-14 * volume_total;
     no.roundoff_rtol = 1e-3;  // as simulation.cpp's flow stage
+    no.reference_max = std::max(std::abs(m0) / rho_w, no.atol);
     flow_newton->set_options(no);
     const auto nr = flow_newton->solve(*flow_system, p_new);
     flow_iterations = nr.iterations;
@@ -1361,10 +1365,7 @@ struct ParallelSimulation::Impl {
       return false;
     }
     flow->residual(p_new, fs, flow_r);
-    std::vector<double> mask(nl);
-    for (Index i = 0; i < nl; ++i) mask[i] = lm.owned[i] ? eps_v[i] : ghost_mask[i];
     const double m1 = sum_all(flow->water_mass(p_new, mask));
-    const double m0 = sum_all(flow->water_mass(p, mask));
     double supplied = 0.0;
     const auto& cons = flow_system->constrained();
     for (Index i : lm.owned_points) {

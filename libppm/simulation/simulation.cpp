@@ -878,6 +878,14 @@ struct Simulation::Impl {
     for (Index i = 0; i < n_points; ++i) scale += model.points.volume[i];
     no.atol = 1e-14 * scale;  // m^3 of water per step: far below any physical imbalance
     no.roundoff_rtol = 1e-3;
+    // The water at the step's start [kg]. Newton's rtol is relative to |R_0|, which a few
+    // new fracture points can make orders of magnitude larger than all the water there is:
+    // example 3 with the paper's breakage rule "converged" to |R| = 1e-3 m^3 from 1.4e3
+    // with 6.5e-3 m^3 of water, and the water did not balance (by exactly the sum of the
+    // residuals). The converged residual is measured against the water's volume instead
+    // when that is smaller (NewtonOptions::reference_max).
+    const double m0 = flow->water_mass(p, eps_v) + (ff ? fracture_mass_n : 0.0);
+    no.reference_max = std::max(std::abs(m0) / rho_w, no.atol);
     flow_newton->set_options(no);
     const auto nr =
         flow_newton->solve(*flow_system, ff ? std::span<double>(fx) : std::span<double>(p_new));
@@ -929,7 +937,6 @@ struct Simulation::Impl {
     std::vector<double> eps1(eps_v);
     for (Index i = 0; i < n_points; ++i) eps1[i] += deps_flow[i];
     const double m1 = flow->water_mass(p_new, eps1) + m1_fracture;
-    const double m0 = flow->water_mass(p, eps_v) + (ff ? fracture_mass_n : 0.0);
     double supplied = supplied_fracture;
     const auto& cons = flow_system->constrained();
     for (Index i = 0; i < n_points; ++i) {

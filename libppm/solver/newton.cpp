@@ -41,8 +41,9 @@ bool at_roundoff_floor(const NewtonOptions& options, const NewtonReport& report)
   const auto& r = report.residuals;
   const std::size_t n = r.size();
   return options.roundoff_rtol > 0.0 && n >= 3 &&
-         r[n - 1] <= options.roundoff_rtol * report.initial_residual && r[n - 1] > 0.9 * r[n - 2] &&
-         r[n - 2] > 0.9 * r[n - 3];
+         r[n - 1] <=
+             options.roundoff_rtol * std::min(report.initial_residual, options.reference_max) &&
+         r[n - 1] > 0.9 * r[n - 2] && r[n - 2] > 0.9 * r[n - 3];
 }
 
 std::string no_convergence_message(const NewtonOptions& options, const NewtonReport& report,
@@ -123,7 +124,8 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
   double norm = free_norm(r_, constrained);
   report.initial_residual = norm;
   report.residuals.push_back(norm);
-  const double target = std::max(options_.rtol * norm, options_.atol);
+  const double target =
+      std::max(options_.rtol * std::min(norm, options_.reference_max), options_.atol);
   int since_factorization = 0;
 
   for (int k = 0;; ++k) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -50,8 +51,13 @@ enum class FactorizationReuse {
 };
 
 struct NewtonOptions {
-  double rtol = 1e-6;  ///< |R_k| <= rtol |R_0|
-  double atol = 0.0;   ///< absolute floor: |R_k| <= atol converges at once
+  double rtol = 1e-6;  ///< |R_k| <= rtol min(|R_0|, reference_max)
+  /// Cap on the |R_0| that rtol and roundoff_rtol are relative to: the scale of a
+  /// converged residual in the equations' own units (the flow stage: the water volume of
+  /// the step's start, since a few new fracture points can make |R_0| orders of magnitude
+  /// larger than all the water there is). Infinite: plain relative tolerance.
+  double reference_max = std::numeric_limits<double>::infinity();
+  double atol = 0.0;  ///< absolute floor: |R_k| <= atol converges at once
   int max_iterations = 25;
   bool line_search = true;  ///< backtracking on |R| (Armijo, halving, up to 8 times)
   /// Refactorize at least every this many iterations even when the Jacobian is

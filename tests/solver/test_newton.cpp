@@ -96,6 +96,31 @@ TEST(Newton, QuadraticConvergenceOnCubicChain) {
   for (double v : res) EXPECT_LT(std::abs(v), 1e-12);
 }
 
+// reference_max caps the |R_0| that rtol is relative to: a start far from the solution
+// (|R_0| ~ 1e3, a few new fracture points in the flow stage) no longer loosens the
+// converged residual to rtol |R_0|.
+TEST(Newton, ReferenceMaxCapsTheRelativeTolerance) {
+  for (const double cap : {std::numeric_limits<double>::infinity(), 1.0}) {
+    Chain sys(20, 1.0, 5.0, 0.7);
+    auto lin = linalg::make_linear_solver(cholmod());
+    NewtonOptions o;
+    o.rtol = 1e-4;
+    o.reference_max = cap;
+    o.reuse = FactorizationReuse::exact;
+    Newton newton(o, *lin);
+    std::vector<double> x(20, 3.0);  // |R_0| = 600
+    const auto rep = newton.solve(sys, x);
+    ASSERT_TRUE(rep.converged) << rep.failure;
+    EXPECT_GT(rep.initial_residual, 500.0);
+    if (std::isinf(cap)) {
+      EXPECT_LE(rep.final_residual, 1e-4 * rep.initial_residual);
+      EXPECT_GT(rep.final_residual, 1e-4);  // stopped above the capped target
+    } else {
+      EXPECT_LE(rep.final_residual, 1e-4);
+    }
+  }
+}
+
 TEST(Newton, ZeroLoadChangeConvergesInZeroIterations) {
   Chain sys(10, 1.0, 0.0, 0.0);
   auto lin = linalg::make_linear_solver(cholmod());
