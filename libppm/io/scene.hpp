@@ -160,9 +160,10 @@ enum class FracturePredictor { implicit, explicit_rate };
 enum class FractureForce { crossing, paper };
 
 /// The step-n flux in the undrained split's predictor (71) (physics.flow_predictor):
-/// limited (default) — p_n - beta3 dt D_n / storage kept within the range of p_n over the
-///   point's family (physics::UndrainedStep::limit_explicit_flow), so a step with
-///   dt k M / (mu d^2) >> 1 does not show the mechanics GPa pressures;
+/// limited (default) — the pressure the flux alone gives where the skeleton relaxes
+///   drained, p_n - beta3 dt D_n / (storage + S^2/K_p), kept within the range of every
+///   p_n and the pressure conditions (physics::UndrainedStep::limit_explicit_flow), so a
+///   step with dt k M / (mu d^2) >> 1 does not show the mechanics GPa pressures;
 /// paper — (71) as written.
 enum class FlowPredictor { limited, paper };
 
