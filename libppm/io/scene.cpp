@@ -941,6 +941,9 @@ const Schema<PhysicsSpec>& physics_schema() {
       enumeration<PhysicsSpec, FlowPredictor>(
           "flow_predictor", [](auto& p) -> auto& { return p.flow_predictor; },
           {{"limited", FlowPredictor::limited}, {"paper", FlowPredictor::paper}}),
+      enumeration<PhysicsSpec, StorageForm>(
+          "storage", [](auto& p) -> auto& { return p.storage; },
+          {{"conservative", StorageForm::conservative}, {"paper", StorageForm::paper}}),
       {"gravity", false,
        [](Context& c, const Value& v, PhysicsSpec& p) {
          const auto g = read_point(c, v);

@@ -167,6 +167,12 @@ enum class FractureForce { crossing, paper };
 /// paper — (71) as written.
 enum class FlowPredictor { limited, paper };
 
+/// Storage of the flow stage (physics.storage, design §6.3): conservative (default) — the
+/// water-mass difference, which closes the balance to the Newton tolerance; paper — the
+/// capacity form of (84), (97), C(p_n+1) (p_n+1 - p_n), for comparison (its balance error
+/// is recorded, and does not reject the step).
+enum class StorageForm { conservative, paper };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
@@ -177,6 +183,7 @@ struct PhysicsSpec {
   FracturePredictor fracture_predictor = FracturePredictor::implicit;
   FractureForce fracture_force = FractureForce::crossing;
   FlowPredictor flow_predictor = FlowPredictor::limited;
+  StorageForm storage = StorageForm::conservative;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

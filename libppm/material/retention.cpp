@@ -43,6 +43,9 @@ RetentionState VanGenuchten::evaluate(double p) const {
   const double dse_dp = m * n * std::pow(x, n - 1.0) * std::pow(1.0 + u, -m - 1.0) / air_entry;
   r.saturation = residual_saturation + range * se;
   r.d_saturation = range * dse_dp;
+  // d^2 S_e/dp^2 = -(m n / s_a^2) x^(n-2) (1+u)^(-m-2) [(n-1)(1+u) - (m+1) n u].
+  r.d2_saturation = -range * m * n / (air_entry * air_entry) * std::pow(x, n - 2.0) *
+                    std::pow(1.0 + u, -m - 2.0) * ((n - 1.0) * (1.0 + u) - (m + 1.0) * n * u);
   double kr = 0.0, dkr = 0.0;
   const double eps = regularization;
   if (deficit >= eps) {
@@ -73,6 +76,7 @@ RetentionState Gardner::evaluate(double p) const {
   const double e = std::exp(alpha * p);  // e^(-alpha s), s = -p
   r.saturation = residual_saturation + range * e;
   r.d_saturation = range * alpha * e;
+  r.d2_saturation = range * alpha * alpha * e;
   r.relative_permeability = e;
   r.d_relative_permeability = alpha * e;
   return r;

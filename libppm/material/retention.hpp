@@ -16,6 +16,10 @@ struct RetentionState {
   double d_saturation = 0.0;             ///< dS_r/dp [1/Pa]
   double relative_permeability = 1.0;    ///< k_r [-]
   double d_relative_permeability = 0.0;  ///< dk_r/dp [1/Pa]
+  /// d^2 S_r/dp^2 [1/Pa^2] (the paper's storage form, physics.storage: paper, needs it in
+  /// its tangent). 0 at p >= 0; for van Genuchten with n < 2 it grows like s^(n-2) as the
+  /// suction s -> 0 (finite at every s > 0).
+  double d2_saturation = 0.0;
 };
 
 /// Saturated pore space (`physics.fluid: saturated`): S = 1, k_r = 1, zero derivatives.

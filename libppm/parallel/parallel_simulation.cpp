@@ -521,6 +521,7 @@ struct ParallelSimulation::Impl {
     opt.family = fo;
     opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
     opt.threads = threads;
+    opt.paper_storage = s.physics.storage == io::StorageForm::paper;
     flow = std::make_unique<physics::Flow>(pts, lm.family, flow_mats, pts.region, opt);
     flow->update_bonds(broken);
     flow_system = std::make_unique<LocalFlowSystem>(*flow, nonlinear);
@@ -1114,7 +1115,9 @@ struct ParallelSimulation::Impl {
     }
     supplied = sum_all(supplied);
     mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
-    if (!(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
+    // The paper's storage does not conserve mass: its error is recorded, not refused.
+    if (scene.physics.storage == io::StorageForm::conservative &&
+        !(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
       // A converged flow stage whose water does not balance (solver.max_water_balance_error):
       // reject the step so that it is cut back, never accept it silently.
       if (why) {

@@ -101,6 +101,7 @@ struct Flow::Impl {
 
   // Per-call scratch.
   mutable std::vector<double> sat, dsat, kr, dkr;  ///< [n] retention state
+  mutable std::vector<double> d2sat;               ///< [n] d^2 S/dp^2 (paper storage)
   mutable std::vector<double> grad;                ///< [n*dim] grad Phi
   mutable std::vector<double> qh;                  ///< [nb] Qh_b
   mutable std::vector<double> rsum;  ///< [n] sum rho omega V_j R_b (regular), sum rho omega
@@ -240,6 +241,7 @@ Flow::Impl::Impl(const discretization::Points& p, const discretization::Family& 
   ok.assign(n, 0);
   sat.assign(n, 1.0);
   dsat.assign(n, 0.0);
+  d2sat.assign(n, 0.0);
   kr.assign(n, 1.0);
   dkr.assign(n, 0.0);
   grad.assign(n * dim, 0.0);
@@ -335,6 +337,7 @@ void Flow::Impl::evaluate(const double* p) const {
       const material::RetentionState rs = material::evaluate(m.retention, pi);
       sat[i] = rs.saturation;
       dsat[i] = rs.d_saturation;
+      d2sat[i] = rs.d2_saturation;
       kr[i] = rs.relative_permeability;
       dkr[i] = rs.d_relative_permeability;
     }
@@ -493,14 +496,26 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
       const double an =
           m.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
       const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
-      const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
       double dv = dt * vd;
-      if (!step.drained_compliance.empty()) {
-        const double cb = step.drained_compliance[i] / step.beta3;
-        dv += cb * (p[i] - step.pressure_reference[i]);
-        at(i) += vi * sat[i] * (1.0 + p[i] / m.kw) * cb;
+      if (opt.paper_storage) {
+        // d/dp [A_n C(p) (p - p_n) + S(p) dv(p)], C = S' + S/K_w.
+        const double cap = dsat[i] + sat[i] / m.kw;
+        const double dcap = d2sat[i] + dsat[i] / m.kw;
+        if (!step.drained_compliance.empty()) {
+          const double cb = step.drained_compliance[i] / step.beta3;
+          dv += cb * (p[i] - step.pressure_reference[i]);
+          at(i) += vi * sat[i] * cb;
+        }
+        at(i) += vi * (an * (dcap * (p[i] - step.pressure_n[i]) + cap) + dsat[i] * dv);
+      } else {
+        const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
+        if (!step.drained_compliance.empty()) {
+          const double cb = step.drained_compliance[i] / step.beta3;
+          dv += cb * (p[i] - step.pressure_reference[i]);
+          at(i) += vi * sat[i] * (1.0 + p[i] / m.kw) * cb;
+        }
+        at(i) += vi * (an + dv) * mp;
       }
-      at(i) += vi * (an + dv) * mp;
     }
     const double fac = dt * vi;
     // Own states Qh_b, b = (i -> j).
@@ -639,7 +654,12 @@ void Flow::residual(std::span<const double> p, const FlowStep& step, std::span<d
     double dv = dt * vd;
     if (!step.drained_compliance.empty())
       dv += step.drained_compliance[i] * (p[i] - step.pressure_reference[i]) / step.beta3;
-    r[i] = vol[i] * (an * dmass + mass * dv + dt * (m.div[i] - src));
+    if (m.opt.paper_storage) {
+      const double cap = m.dsat[i] + m.sat[i] / c.kw;  // C(p) = dS/dp + S/K_w
+      r[i] = vol[i] * (an * cap * (p[i] - pn) + m.sat[i] * dv + dt * (m.div[i] - src));
+    } else {
+      r[i] = vol[i] * (an * dmass + mass * dv + dt * (m.div[i] - src));
+    }
   }
 }
 

@@ -76,6 +76,12 @@ struct FlowOptions {
   std::array<double, 3> gravity{0.0, 0.0, 0.0};
   int threads = 1;
   double shape_rcond_min = 1e-6;  ///< as MechanicsOptions::shape_rcond_min
+  /// Storage of the flow stage (physics.storage). false (default): the mass-conservative
+  /// difference A_n [m(p) - m(p_n)] + m(p) dv of the header. true (`paper`): the paper's
+  /// (84), (97), A_n C(p) (p - p_n) + S(p) dv with C = dS/dp + S/K_w, the water's capacity
+  /// at the new pressure times its change (Celia et al. 1990's "modified Picard" point: it
+  /// does not conserve mass where C varies over the step; the balance error shows it).
+  bool paper_storage = false;
 };
 
 /// Data of one flow stage n -> n+1. Empty spans read as zero.

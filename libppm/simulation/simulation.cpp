@@ -537,6 +537,7 @@ struct Simulation::Impl {
     opt.family = fo;
     opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
     opt.threads = threads;
+    opt.paper_storage = s.physics.storage == io::StorageForm::paper;
     flow = std::make_unique<physics::Flow>(m.points, m.family, mats, m.points.region, opt);
     flow->update_bonds(broken);
     flow_system = std::make_unique<FlowSystem>(*flow, nonlinear);
@@ -944,7 +945,9 @@ struct Simulation::Impl {
       if (cons[i]) supplied += rho_w * flow_r[i];
     }
     mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
-    if (!(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
+    // The paper's storage does not conserve mass: its error is recorded, not refused.
+    if (scene.physics.storage == io::StorageForm::conservative &&
+        !(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
       // A converged flow stage whose water does not balance (solver.max_water_balance_error):
       // reject the step so that it is cut back, never accept it silently.
       if (why) {

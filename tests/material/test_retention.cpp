@@ -159,6 +159,30 @@ TEST(Retention, Monotone) {
   }
 }
 
+// d^2 S/dp^2 (the paper's storage form's tangent) against central differences of dS/dp.
+TEST(Retention, SecondSaturationDerivativeMatchesCentralDifferences) {
+  auto check = [](const auto& model, double p, double h, double tol) {
+    const double fd =
+        (model.evaluate(p + h).d_saturation - model.evaluate(p - h).d_saturation) / (2.0 * h);
+    const double d2 = model.evaluate(p).d2_saturation;
+    EXPECT_TRUE(std::isfinite(d2));
+    EXPECT_NEAR(d2, fd, tol * std::abs(fd)) << "p = " << p;
+  };
+  for (const double n : {1.25, 1.7844, 2.5}) {
+    const VanGenuchten vg{
+        .n = n, .air_entry = 18.6e3, .residual_saturation = 0.02, .saturated_saturation = 0.99};
+    // Across the inflection of dS/dp (its sign changes) and near saturation.
+    for (const double deficit : {0.6, 0.3, 0.1, 1e-2, 1e-4, 1e-6}) {
+      const double s = suction_at_deficit(vg, deficit);
+      check(vg, -s, 1e-5 * s, 1e-5);
+    }
+  }
+  const Gardner g{.alpha = 2.0e-4, .residual_saturation = 0.1, .saturated_saturation = 0.95};
+  for (const double s : {1.0e2, 7.5e3, 4.0e4}) check(g, -s, 1e-4 * s, 1e-6);
+  EXPECT_EQ(g.evaluate(1.0e3).d2_saturation, 0.0);
+  EXPECT_EQ(VanGenuchten{}.evaluate(0.0).d2_saturation, 0.0);
+}
+
 TEST(Retention, GardnerMatchesExponentials) {
   const Gardner g{.alpha = 2.0e-4, .residual_saturation = 0.1, .saturated_saturation = 0.95};
   for (const double s : {1.0, 1.0e3, 7.5e3, 4.0e4}) {

@@ -107,9 +107,10 @@ FlowMaterial material(RetentionModel retention, double permeability = 1e-12, dou
 }
 
 Flow make_flow(const Scene& s, std::vector<FlowMaterial> mats, std::array<double, 3> gravity = {},
-               std::vector<std::int32_t> mat_of = {}, int threads = 1) {
+               std::vector<std::int32_t> mat_of = {}, int threads = 1, bool paper_storage = false) {
   if (mat_of.empty()) mat_of.assign(s.points.size(), 0);
   FlowOptions o;
+  o.paper_storage = paper_storage;
   o.horizon = s.delta;
   o.family = s.family_options;
   o.gravity = gravity;
@@ -509,6 +510,16 @@ TEST_P(FlowTangent, MatchesCentralDifferences) {
   fixed_stress.beta3 = 0.7;
   const double e2 = flow_tangent_error(flow, p, fixed_stress, h);
   EXPECT_LT(e2, 1e-6);
+  // The paper's storage form (physics.storage: paper): C(p) (p - p_n), its tangent through
+  // d^2 S/dp^2.
+  Flow paper = make_flow(s, mats, g, mat_of, 1, true);
+  paper.update_bonds(broken);
+  EXPECT_LT(flow_tangent_error(paper, p, step, h), 1e-6);
+  EXPECT_LT(flow_tangent_error(paper, p, fixed_stress, h), 1e-6);
+  std::vector<double> rc(np), rp(np);
+  flow.residual(p, step, rc);
+  paper.residual(p, step, rp);
+  EXPECT_NE(rc, rp);  // a different storage
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, FlowTangent,

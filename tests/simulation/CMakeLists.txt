@@ -11,6 +11,8 @@ ppm_add_test(test_fragments SOURCES test_fragments.cpp LIBS ppm::simulation
 # The limiter of the undrained predictor's step-n flux (issue 4).
 ppm_add_test(test_flow_predictor SOURCES test_flow_predictor.cpp LIBS ppm::simulation
              LABELS unit verification)
+# physics.storage: the conservative form balances the water, the paper's does not (issue 4).
+ppm_add_test(test_storage SOURCES test_storage.cpp LIBS ppm::simulation LABELS unit verification)
 # Output fields with meaning (the effective stress).
 ppm_add_test(test_output_fields SOURCES test_output_fields.cpp LIBS ppm::simulation
              LABELS unit)
