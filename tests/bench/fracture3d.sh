@@ -7,8 +7,9 @@
 # (`linear: pcg_bond`: the 2 delta correspondence tangent is too dense to factor in 3D).
 # The top displacement is ramped through the opening at which a long crack's energy
 # release rate reaches G_c (clamped block: G = M Delta^2 / (2 H), M = K + 4G/3).
-# Usage: tests/bench/fracture3d.sh [BUILD_DIR] [OUT_DIR] [N] [M] [THREADS]
-#   defaults: build-perf (any build with tools/ppm-solve), ./bench-out, 24, 3, 2.
+# Usage: tests/bench/fracture3d.sh [BUILD_DIR] [OUT_DIR] [N] [M] [THREADS] [MODEL]
+#   defaults: build-perf (any build with tools/ppm-solve), ./bench-out, 24, 3, 2,
+#   correspondence_elastic (or ordinary_elastic).
 # Writes OUT_DIR/fracture3d-N<N>-m<M>/{scene.yaml,results.h5,history.csv,summary.json};
 # the summary: points, bonds, steps, Newton / linear iterations, factorizations, broken
 # pairs, the peak reaction and the opening at it (in units of the critical opening), and,
@@ -21,12 +22,13 @@ out=$(realpath -m "${2:-$PWD/bench-out}")
 n=${3:-24}
 m=${4:-3}
 threads=${5:-2}
+model=${6:-correspondence_elastic}
 solve=$build/tools/ppm-solve
 post=$build/tools/ppm-post
 [[ -x $solve && -x $post ]] || { echo "fracture3d: $solve or $post not built" >&2; exit 2; }
 [[ $n =~ ^[0-9]+$ && $n -ge 8 && $m =~ ^[0-9]+$ && $m -ge 2 ]] ||
   { echo "fracture3d: N must be an integer >= 8 and M >= 2" >&2; exit 2; }
-dir=$out/fracture3d-N$n-m$m
+dir=$out/fracture3d-N$n-m$m-$model
 mkdir -p "$dir"
 cd "$dir"
 
@@ -42,7 +44,7 @@ print(lx, ly, lz, lx / 3, dc, lz / 2, ly + d, lz - 1.01 * d)
 EOF
 )"
 cat >scene.yaml <<EOF
-# Written by tests/bench/fracture3d.sh (N = $n, m = $m).
+# Written by tests/bench/fracture3d.sh (N = $n, m = $m, $model).
 ppm: 1
 dimension: 3
 geometry:
@@ -56,7 +58,7 @@ geometry:
     top: {box: {min: [-1, -1, $ztop], max: [2, 2, 2]}}
 materials:
   rock:
-    model: correspondence_elastic
+    model: $model
     bulk_modulus: 1.0e9
     shear_modulus: 0.6e9
     solid_density: 2000
@@ -77,7 +79,7 @@ t0=$(date +%s.%N)
 t1=$(date +%s.%N)
 "$post" history results.h5 -o history.csv
 "$post" info results.h5 >info.txt
-python3 - "$n" "$m" "$threads" "$t0" "$t1" <<'EOF' | tee summary.json
+python3 - "$n" "$m" "$threads" "$t0" "$t1" "$model" <<'EOF' | tee summary.json
 import csv, json, re, sys
 n, m, threads = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 wall = float(sys.argv[5]) - float(sys.argv[4])
@@ -102,7 +104,7 @@ separated = abs(fz[-1]) < 1e-6 * fz[peak]
 ligament = (lx - lx / 3) * ly
 out = {
     "benchmark": "fracture3d", "points": grab(r"points\D*(\d+)"), "bonds": grab(r"bonds\D*(\d+)"),
-    "n": n, "m": m, "threads": threads, "steps": len(rows),
+    "n": n, "m": m, "model": sys.argv[6], "threads": threads, "steps": len(rows),
     "newton_iterations": sum(col("newton_iterations_mech")),
     "linear_iterations": sum(col("linear_iterations")),
     "factorizations": sum(col("factorizations")),
