@@ -258,12 +258,17 @@ struct Mechanics::Impl {
   DegeneratePoints degenerate;
 
   // Per-call scratch (allocated once; makes concurrent calls on one object unsafe).
-  mutable std::vector<double> fm;               ///< [n*dim*dim] F
-  mutable std::vector<double> pm;               ///< [n*dim*dim] P
-  mutable std::vector<double> wt;               ///< [n*dim*dim] water factor W
-  mutable std::vector<double> am;               ///< [n*dim^4] dP/dF
-  mutable std::vector<double> awm;              ///< [n*dim^4] (S p) dW/dF
-  mutable std::vector<std::uint8_t> has_aw;     ///< [n]
+  mutable std::vector<double> fm;            ///< [n*dim*dim] F
+  mutable std::vector<double> pm;            ///< [n*dim*dim] P
+  mutable std::vector<double> wt;            ///< [n*dim*dim] water factor W
+  mutable std::vector<double> am;            ///< [n*dim^4] dP/dF
+  mutable std::vector<double> awm;           ///< [n*dim^4] (S p) dW/dF
+  mutable std::vector<std::uint8_t> has_aw;  ///< [n]
+  /// [n*dim^4] d(J F^-T)/dF per unit load, at neo-Hookean points with a fracture-flagged
+  /// bond (WaterLoad::fracture_bond): their bonds carry different loads (S p or S_f p_f),
+  /// so the water-factor tangent is summed per bond instead of sp * awm.
+  mutable std::vector<double> awu;
+  mutable std::vector<std::uint8_t> has_awu;    ///< [n]
   mutable std::vector<double> theta;            ///< [n]
   mutable std::vector<double> zord;             ///< [n*dim] sum_j rho omega V_j |xi| n_ij
   mutable std::vector<double> bn;               ///< [nb*dim] Y/|Y| (ordinary points)
@@ -354,6 +359,14 @@ struct Mechanics::Impl {
   /// the pair: false where k or l is hanging.
   bool water_on(Index k, Index b) const {
     return !any_hanging || !(hanging[k] || hanging[fam.neighbors[b]]);
+  }
+
+  /// The water load S p of point k's force state on bond b (bond_state's): 0 where the
+  /// water is off, S_f p_f of the flagged end on a fracture-flagged bond, else S p of k.
+  double bond_load(Index k, Index b) const {
+    return !water_on(k, b)       ? 0.0
+           : (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k]
+                                 : sp[k];
   }
 
   double ordinary_t(Index k, Index b, double e) const {
@@ -690,6 +703,10 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
     am.assign(n * D4, 0.0);
     awm.assign(n * D4, 0.0);
   }
+  if (tangent && fbond && awu.empty()) {
+    awu.assign(n * D4, 0.0);
+    has_awu.assign(n, 0);
+  }
   std::atomic<Index> bad{-1};
   const double* vol = pts.volume.data();
 #pragma omp parallel for num_threads(nt) schedule(static)
@@ -701,6 +718,7 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
     double* a = tangent ? am.data() + i * D4 : nullptr;
     double* aw = tangent ? awm.data() + i * D4 : nullptr;
     has_aw[i] = 0;
+    if (!has_awu.empty()) has_awu[i] = 0;
     for (int x = 0; x < D2; ++x) w[x] = (x % (D + 1) == 0) ? 1.0 : 0.0;
     switch (kind[i]) {
       case Kind::small:
@@ -716,6 +734,15 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
           if (a) std::fill(a, a + D4, 0.0);
         }
         has_aw[i] = (water && tangent) ? 1 : 0;
+        if (tangent && fbond) {
+          bool flagged = false;
+          for (Index b = fam.begin(i); b < fam.end(i) && !flagged; ++b) flagged = fbond[b] != 0;
+          if (flagged) {
+            double pu[D2], wu[D2];
+            if (neo_hookean_law<D>(m, f, 1.0, pu, nullptr, nullptr, wu, awu.data() + i * D4))
+              has_awu[i] = 1;
+          }
+        }
         break;
       }
       case Kind::ordinary: {
@@ -776,9 +803,7 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
                                  double* tw) const {
   const double* x = xi.data() + b * D;
   const double rw = (1.0 - broken[b]) * omega[b];
-  const double spk = !water_on(k, b)       ? 0.0
-                     : (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k]
-                                           : sp[k];
+  const double spk = bond_load(k, b);
   switch (kind[k]) {
     case Kind::small:
     case Kind::neo_hookean: {
@@ -977,7 +1002,26 @@ void Mechanics::Impl::own_tangent(Index i, double fac, double* buf, const Index*
             for (int p = 0; p < D; ++p) v += a[((x * D + p) * D + q) * D + s] * hi[p];
             bt[(x * D + q) * D + s] = fac * v;
           }
-      if (has_aw[i]) {
+      if (!has_awu.empty() && has_awu[i]) {
+        // Per-bond loads: (sum_b q_b omega_b V_j K^-1 xi_b) in place of S p hw_i.
+        double raw[D] = {}, hq[D];
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          const double q = bond_load(i, b);
+          if (q == 0.0) continue;
+          const double c = q * omega[b] * vol[fam.neighbors[b]];
+          const double* x = xi.data() + b * D;
+          for (int p = 0; p < D; ++p) raw[p] += c * x[p];
+        }
+        matvec<D>(kinv_w.data() + i * D2, raw, hq);
+        const double* aw = awu.data() + i * D2 * D2;
+        for (int x = 0; x < D; ++x)
+          for (int q = 0; q < D; ++q)
+            for (int s = 0; s < D; ++s) {
+              double v = 0.0;
+              for (int p = 0; p < D; ++p) v += aw[((x * D + p) * D + q) * D + s] * hq[p];
+              bt[(x * D + q) * D + s] -= fac * v;
+            }
+      } else if (has_aw[i]) {
         const double* aw = awm.data() + i * D2 * D2;
         const double* hwi = hw.data() + i * D;
         for (int x = 0; x < D; ++x)
@@ -1078,7 +1122,9 @@ void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf
   switch (kind[j]) {
     case Kind::small:
     case Kind::neo_hookean: {
-      const bool water = has_aw[j] && water_on(j, r);
+      const bool per_bond = !has_awu.empty() && has_awu[j];
+      const double qr = per_bond ? bond_load(j, r) : 0.0;
+      const bool water = per_bond ? qr != 0.0 : has_aw[j] && water_on(j, r);
       if (rw == 0.0 && !water) return;
       const double* a = am.data() + j * D2 * D2;
       double av[D];
@@ -1092,8 +1138,8 @@ void Mechanics::Impl::neighbor_tangent(Index j, Index r, double fac, double* buf
             bt[(x * D + q) * D + s] = fac * rw * v;
           }
       if (water) {
-        const double* aw = awm.data() + j * D2 * D2;
-        const double c = fac * omega[r];
+        const double* aw = (per_bond ? awu.data() : awm.data()) + j * D2 * D2;
+        const double c = fac * omega[r] * (per_bond ? qr : 1.0);
         for (int x = 0; x < D; ++x)
           for (int q = 0; q < D; ++q)
             for (int s = 0; s < D; ++s) {
@@ -1551,18 +1597,6 @@ void Mechanics::tangent(std::span<const double> u, const WaterLoad& water,
     throw InputError("", "mechanics: tangent matrix does not have tangent_pattern()");
   }
   m.set_water(water);
-  if (m.fbond) {
-    for (Index i = 0; i < m.n; ++i) {
-      if (m.kind[i] != Kind::neo_hookean) continue;
-      for (Index b = m.fam.begin(i); b < m.fam.end(i); ++b) {
-        if (m.fbond[b]) {
-          throw InputError("",
-                           "mechanics: the fracture water force is not available with the "
-                           "neo-Hookean model");
-        }
-      }
-    }
-  }
   if (m.dim == 2) {
     m.evaluate<2>(u.data(), true, false);
     m.assemble_tangent<2>(k);

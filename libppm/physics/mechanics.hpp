@@ -55,7 +55,8 @@ struct WaterLoad {
   /// point) instead of S_r p_w, same kernel and sign: T_f = omega (S_f p_f) W K^-1 xi. The
   /// bulk undrained slope does not act on flagged bonds (their load has its own slope,
   /// below). Empty: no fracture water (the previous behaviour,
-  /// bitwise). tangent() refuses flagged bonds at neo-Hookean points (InputError).
+  /// bitwise). At neo-Hookean points the tangent of the water factor W = J F^-T is summed
+  /// per bond with each bond's load (S p or S_f p_f).
   /// A flag of 2 on b = (i -> j) makes the kernel take fracture_saturation_pressure[j]
   /// instead (FractureFlow::crossing_load_bonds: a bond from behind the fracture points).
   std::span<const std::uint8_t> fracture_bond{};

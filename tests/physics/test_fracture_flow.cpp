@@ -798,7 +798,7 @@ TEST(UndrainedFracture, ApertureGradientIsExact) {
   }
 }
 
-void check_fracture_load_tangent(int dim, bool crossing) {
+void check_fracture_load_tangent(int dim, bool crossing, bool neo = false) {
   const double d = 0.01;
   Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
   if (dim == 2) {
@@ -813,6 +813,7 @@ void check_fracture_load_tangent(int dim, bool crossing) {
   ASSERT_GT(pf, 3);
   ppm::material::CorrespondenceElastic ce;
   ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+  if (neo) ce.strain = ppm::material::StrainMeasure::neo_hookean;
   ppm::physics::MechanicsOptions mo;
   mo.horizon = s.delta;
   mo.family = s.family_options;
@@ -878,6 +879,12 @@ TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
   check_fracture_load_tangent(3, false);
   check_fracture_load_tangent(3, true);
 }
+// The neo-Hookean model: its water factor W = J F^-T moves with u on every bond, each with
+// its own load (bulk S p, fracture S_f p_f of either end).
+TEST(UndrainedFracture, NeoHookeanMechanicsTangentMatchesCentralDifferences) {
+  for (const int dim : {2, 3})
+    for (const bool crossing : {false, true}) check_fracture_load_tangent(dim, crossing, true);
+}
 
 // ---------------------------------------------------------------------------------------
 // (9) Hanging points (mechanics.cpp header comment): a point whose unbroken bonds do not
@@ -893,7 +900,7 @@ void break_pair(const Family& f, std::vector<std::uint8_t>& broken, Index b) {
 }
 
 /// `neo`: the neo-Hookean model (water factor W = J F^-T and its slope), bulk load only
-/// (tangent() refuses fracture-flagged bonds at neo-Hookean points).
+/// (its fracture load: UndrainedFracture.NeoHookeanMechanicsTangentMatchesCentralDifferences).
 void check_hanging_points(int dim, bool crossing, bool neo = false) {
   const double d = 0.01;
   Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
