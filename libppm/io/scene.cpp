@@ -941,6 +941,9 @@ const Schema<PhysicsSpec>& physics_schema() {
       enumeration<PhysicsSpec, FlowPredictor>(
           "flow_predictor", [](auto& p) -> auto& { return p.flow_predictor; },
           {{"limited", FlowPredictor::limited}, {"paper", FlowPredictor::paper}}),
+      enumeration<PhysicsSpec, FractureScaleRule>(
+          "fracture_scale", [](auto& p) -> auto& { return p.fracture_scale; },
+          {{"band", FractureScaleRule::band}, {"paper", FractureScaleRule::paper}}),
       enumeration<PhysicsSpec, StorageForm>(
           "storage", [](auto& p) -> auto& { return p.storage; },
           {{"conservative", StorageForm::conservative}, {"paper", StorageForm::paper}}),

@@ -173,6 +173,12 @@ enum class FlowPredictor { limited, paper };
 /// is recorded, and does not reject the step).
 enum class StorageForm { conservative, paper };
 
+/// Scale of the fracture transmissivity and storage (physics.fracture_scale, design §6.3):
+/// band (default) — a_f/h_b, so a band of fracture points carries the cubic law once;
+/// paper — 1, the paper's (56), (60) taken literally (the whole point volume gets the
+/// fracture's permeability a^2/12 and storage phi = 1).
+enum class FractureScaleRule { band, paper };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
@@ -184,6 +190,7 @@ struct PhysicsSpec {
   FractureForce fracture_force = FractureForce::crossing;
   FlowPredictor flow_predictor = FlowPredictor::limited;
   StorageForm storage = StorageForm::conservative;
+  FractureScaleRule fracture_scale = FractureScaleRule::band;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

@@ -646,6 +646,9 @@ struct Simulation::Impl {
     opt.retention_rule = s.physics.fracture_retention == io::FractureRetentionRule::paper
                              ? physics::FractureRetention::paper
                              : physics::FractureRetention::capillary;
+    opt.scale = s.physics.fracture_scale == io::FractureScaleRule::paper
+                    ? physics::FractureScale::paper
+                    : physics::FractureScale::band;
     for (const auto& ms : s.materials)
       if (ms.fracture && ms.fracture->damage_threshold) {
         opt.damage_threshold = *ms.fracture->damage_threshold;

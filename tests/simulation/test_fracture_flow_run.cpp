@@ -189,6 +189,54 @@ TEST(FractureFlowRun, FracturePressureConditionOnAPreCutCrackRaisesThePressureAl
             << nf << "; worst relative water balance error " << worst << "\n";
 }
 
+// physics.fracture_scale: paper (the paper's (56), (60) literally: storage phi = 1 and
+// transmissivity a^2/12 over the whole point) against the default band scale a_f/h_b on the
+// mouth scene: the water balances with either, and the literal form, whose along-crack flow
+// outweighs the leak-off by h_b/a_f more, carries the mouth's pressure further along.
+// Measured: mean p_f 6-10 mm from the mouth -12.4 kPa (band) against -0.16 kPa (paper).
+TEST(FractureFlowRun, PaperFractureScaleBalancesAndCarriesTheMouthPressureFurther) {
+  auto with_mouth = [](std::string t, bool paper) {
+    const std::string key = "  sets:\n";
+    t.insert(t.find(key) + key.size(),
+             "    mouth: {box: {min: [-1, 0.0125], max: [0.0025, 0.0175]}}\n");
+    if (paper) {
+      const std::string phys = "fracture_flow: true";
+      t.insert(t.find(phys) + phys.size(), ", fracture_scale: paper");
+    }
+    return t;
+  };
+  const auto band_scene = io::parse_scene_text(with_mouth(mouth_scene(true), false), "b.yaml");
+  const auto paper_scene = io::parse_scene_text(with_mouth(mouth_scene(true), true), "p.yaml");
+  EXPECT_EQ(paper_scene.physics.fracture_scale, io::FractureScaleRule::paper);
+  const auto model = build_model(band_scene);
+  Simulation band(band_scene, model), paper(paper_scene, model);
+  for (int k = 1; k <= 5; ++k) {
+    std::string why;
+    ASSERT_TRUE(band.advance(1.0, &why)) << why;
+    ASSERT_TRUE(paper.advance(1.0, &why)) << why;
+    EXPECT_LE(std::abs(band.water_balance_error()), 1e-8) << "step " << k;
+    EXPECT_LE(std::abs(paper.water_balance_error()), 1e-8) << "step " << k;
+  }
+  const auto pb = band.fracture_pressure(), pp = paper.fracture_pressure();
+  double far_band = 0.0, far_paper = 0.0;
+  Index far = 0;
+  for (Index i = 0; i < model.points.size(); ++i) {
+    if (std::isnan(pb[i])) continue;
+    const double xi = model.points.coords(i)[0];
+    if (xi > 0.006 && xi < 0.01) {
+      far_band += pb[i];
+      far_paper += pp[i];
+      ++far;
+    }
+  }
+  ASSERT_GT(far, 0);
+  far_band /= static_cast<double>(far);
+  far_paper /= static_cast<double>(far);
+  std::cout << "mean p_f 6-10 mm from the mouth: band " << far_band << " Pa, paper " << far_paper
+            << " Pa\n";
+  EXPECT_GT(far_paper, far_band + 100.0);
+}
+
 bool bitwise_equal(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() &&
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
