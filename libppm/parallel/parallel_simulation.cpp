@@ -38,6 +38,7 @@ InputError unsupported(const io::Scene& s, const std::string& key, const std::st
 using simulation::critical_energy;
 using simulation::initial_effective_stress;
 using simulation::retention_of;
+using simulation::water_balance_acceptable;
 
 PcKind pc_of(io::PreconditionerChoice c) {
   switch (c) {
@@ -1118,21 +1119,7 @@ struct ParallelSimulation::Impl {
     }
     supplied = sum_all(supplied);
     mass_error = (m1 - m0 - supplied) / std::max(std::abs(m1), 1e-300);
-    // The paper's storage does not conserve mass: its error is recorded, not refused.
-    if (scene.physics.storage == io::StorageForm::conservative &&
-        !(std::abs(mass_error) <= scene.solver.max_water_balance_error)) {
-      // A converged flow stage whose water does not balance (solver.max_water_balance_error):
-      // reject the step so that it is cut back, never accept it silently.
-      if (why) {
-        std::ostringstream os;
-        os << "flow stage at t = " << t1 << " (dt = " << dt
-           << "): the water does not balance (relative error " << mass_error << ", limit "
-           << scene.solver.max_water_balance_error << ": solver.max_water_balance_error)";
-        *why = os.str();
-      }
-      return false;
-    }
-    return true;
+    return water_balance_acceptable(scene, mass_error, t1, dt, why);
   }
 
   /// Mixture mass (2), (92) of the owned points from the state at t_n, as the serial

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <sstream>
 #include <variant>
 
 #include "discretization/family.hpp"
@@ -48,6 +49,23 @@ double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m) {
   const double p0 = s.initial.pore_pressure;
   const double sat = material::evaluate(retention_of(s, m), p0).saturation;
   return sat * p0;
+}
+
+bool water_balance_acceptable(const io::Scene& s, double relative_error, double t1, double dt,
+                              std::string* why) {
+  if (s.physics.storage == io::StorageForm::paper) return true;
+  const double limit = s.solver.max_water_balance_error;
+  if (std::abs(relative_error) <= limit) return true;
+  // A converged flow stage whose water does not balance: the step is rejected (cut back),
+  // never accepted silently.
+  if (why) {
+    std::ostringstream os;
+    os << "flow stage at t = " << t1 << " (dt = " << dt
+       << "): the water does not balance (relative error " << relative_error << ", limit " << limit
+       << ": solver.max_water_balance_error)";
+    *why = os.str();
+  }
+  return false;
 }
 
 }  // namespace ppm::simulation

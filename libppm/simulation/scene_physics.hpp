@@ -2,6 +2,8 @@
 // distributed one (parallel/parallel_simulation.cpp), so both read a scene the same way.
 #pragma once
 
+#include <string>
+
 #include "io/scene.hpp"
 #include "material/retention.hpp"
 
@@ -20,5 +22,12 @@ material::RetentionModel retention_of(const io::Scene& s, const io::MaterialSpec
 /// sigma'_0 [Pa] (isotropic, tension positive): the scene's value, or with
 /// zero_total_stress the one that cancels the water force, S(p_0) p_0 (design §6.3).
 double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m);
+
+/// The water-balance guard of a converged flow stage (solver.max_water_balance_error): true
+/// when the stage's relative balance error is acceptable, i.e. within the limit, or the
+/// scene uses the paper's storage (which does not conserve mass: its error is recorded,
+/// not refused). Otherwise false, with the reason in *why (when given).
+bool water_balance_acceptable(const io::Scene& s, double relative_error, double t1, double dt,
+                              std::string* why);
 
 }  // namespace ppm::simulation
