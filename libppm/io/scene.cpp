@@ -944,6 +944,19 @@ const Schema<PhysicsSpec>& physics_schema() {
       enumeration<PhysicsSpec, FractureScaleRule>(
           "fracture_scale", [](auto& p) -> auto& { return p.fracture_scale; },
           {{"band", FractureScaleRule::band}, {"paper", FractureScaleRule::paper}}),
+      enumeration<PhysicsSpec, material::StabilizationForm>(
+          "stabilization", [](auto& p) -> auto& { return p.stabilization; },
+          {{"dimensionless", material::StabilizationForm::dimensionless},
+           {"paper", material::StabilizationForm::paper}}),
+      enumeration<PhysicsSpec, VolumeRateRule>(
+          "volume_rate", [](auto& p) -> auto& { return p.volume_rate; },
+          {{"beta3", VolumeRateRule::beta3}, {"paper", VolumeRateRule::paper}}),
+      enumeration<PhysicsSpec, ApertureChoice>(
+          "aperture", [](auto& p) -> auto& { return p.aperture; },
+          {{"normal", ApertureChoice::normal}, {"paper", ApertureChoice::paper}}),
+      enumeration<PhysicsSpec, WaterForceRule>(
+          "water_force", [](auto& p) -> auto& { return p.water_force; },
+          {{"consistent", WaterForceRule::consistent}, {"paper", WaterForceRule::paper}}),
       enumeration<PhysicsSpec, StorageForm>(
           "storage", [](auto& p) -> auto& { return p.storage; },
           {{"conservative", StorageForm::conservative}, {"paper", StorageForm::paper}}),
@@ -1358,6 +1371,13 @@ void validate_physics(Context& c, Scene& sc) {
   if (p.rigid_skeleton && p.inertia)
     c.error(c.mark("physics.inertia"), "physics.inertia",
             "inertia has no meaning with a rigid skeleton");
+  if (p.water_force == WaterForceRule::paper)
+    for (const auto& m : sc.materials)
+      if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&m.model);
+          ce && ce->strain != material::StrainMeasure::small)
+        c.error(c.mark("physics.water_force"), "physics.water_force",
+                "the paper's water force is written for small strain; material '" + m.name +
+                    "' uses strain: neo_hookean");
 
   // Initial state.
   const auto& in = sc.initial;

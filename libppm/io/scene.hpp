@@ -179,6 +179,28 @@ enum class StorageForm { conservative, paper };
 /// fracture's permeability a^2/12 and storage phi = 1).
 enum class FractureScaleRule { band, paper };
 
+/// The volume-coupling rate of the undrained predictor (71) and the flow stage (84), (99)
+/// (physics.volume_rate, design §6.4): beta3 (default) — the pressure's rule, beta3 dt
+/// vdot_n+1 = d eps_v - (1 - beta3) dt vdot_n, exact for an undrained step at every beta3;
+/// paper — the Newmark velocity (64) with time.beta1, beta2 (the first undrained step then
+/// sees 2 beta2 beta3 / beta1 times its volume change; its balance error is recorded, and
+/// does not reject the step).
+enum class VolumeRateRule { beta3, paper };
+
+/// The aperture a_f of a fracture point (physics.aperture, design §6.2): normal (default) —
+/// the mean displacement jump of its broken bonds projected on the crack normal estimated
+/// from them (a uniform opening w gives w); paper — (43)-(44), the mean over its broken bonds
+/// of c = |Y| cos psi - |xi| (the jump along each bond: a uniform opening w gives w times the
+/// bonds. mean |cos| to the normal, 0.774 at m = 3 in 2D).
+enum class ApertureChoice { normal, paper };
+
+/// The water force on the skeleton (physics.water_force, design §6.1): consistent (default)
+/// — T_w = omega p_w K^-1 xi on every bond, total T - S_r T_w, so the zero-total-stress
+/// state cancels bond by bond; paper — (46), (49), (52) as printed: the opposite sign, and
+/// the ordinary kernel (dim omega |xi|/m_v) p xi/|xi| on broken bonds
+/// (physics::MechanicsOptions::paper_water_force; small strain only).
+enum class WaterForceRule { consistent, paper };
+
 struct PhysicsSpec {
   FluidPhysics fluid = FluidPhysics::none;
   bool fracture_flow = false;
@@ -191,6 +213,12 @@ struct PhysicsSpec {
   FlowPredictor flow_predictor = FlowPredictor::limited;
   StorageForm storage = StorageForm::conservative;
   FractureScaleRule fracture_scale = FractureScaleRule::band;
+  /// physics.stabilization (design §6.1): dimensionless (default) or paper ((7), (13) as
+  /// printed, G with units); material::StabilizationForm.
+  material::StabilizationForm stabilization = material::StabilizationForm::dimensionless;
+  VolumeRateRule volume_rate = VolumeRateRule::beta3;
+  ApertureChoice aperture = ApertureChoice::normal;
+  WaterForceRule water_force = WaterForceRule::consistent;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
 

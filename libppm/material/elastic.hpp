@@ -44,6 +44,20 @@ struct OrdinaryElastic {
 
 using MechanicalModel = std::variant<CorrespondenceElastic, OrdinaryElastic>;
 
+/// Scale of the correspondence stabilization, mechanics and flow (physics.stabilization,
+/// design §6.1). Both forms are omega R times one factor per point (so the tangent stays
+/// symmetric); they differ in the factor:
+/// dimensionless (default) — G_s (c/delta) / omegabar0, omegabar0 = omega0 / V_H, c the bond
+///   micromodulus; flow G_s (k_b/delta) / omegabar0 with k_b = 6 rho_w k k_r / (mu pi
+///   delta^(dim+1)). G_s is dimensionless: lengths x lambda leave the results unchanged.
+/// paper — the paper's (7), (13) as printed: G C / omega0 with C = 18 K / (pi delta^4) (K the
+///   3D bulk modulus, in 2D too), flow G K_p / omega0 with K_p = 6 rho_w (k/mu) / (pi
+///   delta^4) (no k_r). G then carries units (length^2): it acts as the dimensionless
+///   G_s = G 3/(4 pi delta^2) in 3D and G 3K/(2 pi kappa delta^2) in 2D (kappa = K + G/3),
+///   flow G_s = G 3/(4 pi delta^2 k_r) in 3D and G/(pi delta^2 k_r) in 2D, so one G means
+///   different things in mm and in m (the similarity test shows it).
+enum class StabilizationForm { dimensionless, paper };
+
 /// Bond micromodulus c = 6 dim K_dim / (pi delta^(dim+1)) (oracles.md): 3D 18K/(pi d^4),
 /// 2D plane strain 12 kappa/(pi delta^3).
 double micromodulus(const ElasticModuli& m, int dim, double delta);

@@ -260,6 +260,7 @@ struct ParallelSimulation::Impl {
   std::unique_ptr<LocalFlowSystem> flow_system;
   std::vector<physics::FlowMaterial> flow_mats;
   std::vector<double> p, pdot, eps_v, vdot, source, source_n, p_new, vdot_new, flow_r, ghost_mask;
+  std::vector<double> vddot, vddot_new;  // physics.volume_rate: paper (Newmark (65)); else empty
   std::vector<double> inv_kp;  // [local points] 1/K_p, K_p = K + 4G/3 (the predictor's limiter)
   std::vector<DofCondition> pressure_bc, flux_bc;
   double rho_w = 1000.0, mass_error = 0.0, volume_total = 0.0;
@@ -361,6 +362,8 @@ struct ParallelSimulation::Impl {
       mo.horizon = m.horizon;
       mo.family = fo;
       mo.threads = threads;
+      mo.stabilization = s.physics.stabilization;
+      mo.paper_water_force = s.physics.water_force == io::WaterForceRule::paper;
       mech = std::make_unique<physics::Mechanics>(pts, fam, mats, pts.region, mo);
       mech->update_bonds(broken);
     }
@@ -523,6 +526,7 @@ struct ParallelSimulation::Impl {
     opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
     opt.threads = threads;
     opt.paper_storage = s.physics.storage == io::StorageForm::paper;
+    opt.stabilization = s.physics.stabilization;
     flow = std::make_unique<physics::Flow>(pts, lm.family, flow_mats, pts.region, opt);
     flow->update_bonds(broken);
     flow_system = std::make_unique<LocalFlowSystem>(*flow, nonlinear);
@@ -531,6 +535,10 @@ struct ParallelSimulation::Impl {
     p.assign(nl, s.initial.pore_pressure);
     for (auto* w : {&pdot, &eps_v, &vdot, &source, &source_n, &p_new, &vdot_new, &flow_r})
       w->assign(nl, 0.0);
+    if (s.physics.volume_rate == io::VolumeRateRule::paper) {
+      vddot.assign(nl, 0.0);
+      vddot_new.assign(nl, 0.0);
+    }
     // Water of the owned points only: ghosts get eps_v = -phi_0, i.e. no pore space.
     ghost_mask.assign(nl, 0.0);
     for (Index i = 0; i < nl; ++i)
@@ -638,6 +646,9 @@ struct ParallelSimulation::Impl {
     opt.scale = s.physics.fracture_scale == io::FractureScaleRule::paper
                     ? physics::FractureScale::paper
                     : physics::FractureScale::band;
+    opt.aperture_rule = s.physics.aperture == io::ApertureChoice::paper
+                            ? physics::ApertureRule::paper
+                            : physics::ApertureRule::normal_opening;
     for (const auto& ms : s.materials)
       if (ms.fracture && ms.fracture->damage_threshold) {
         opt.damage_threshold = *ms.fracture->damage_threshold;
@@ -992,6 +1003,10 @@ struct ParallelSimulation::Impl {
     us.volumetric_strain_n = eps_v;
     us.volumetric_rate_n = vdot;
     us.source_n = source_n;
+    us.newmark_volume_rate = !vddot.empty();
+    us.beta1 = scene.time.beta1;
+    us.beta2 = scene.time.beta2;
+    us.volumetric_acceleration_n = vddot;
     us.explicit_flow = split == io::SplitScheme::undrained;
     us.limit_explicit_flow = scene.physics.flow_predictor == io::FlowPredictor::limited;
     us.skeleton_compliance = inv_kp;
@@ -1048,7 +1063,13 @@ struct ParallelSimulation::Impl {
     const double b3 = scene.time.beta3;
     for (Index i = 0; i < nl; ++i) {
       deps_flow[i] = deps[i];
-      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+      if (vddot.empty()) {
+        vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+      } else {  // physics.volume_rate: paper, the Newmark rule (64), (65)
+        const double b1 = scene.time.beta1, b2 = scene.time.beta2;
+        vdot_new[i] = physics::newmark_rate(deps_flow[i], dt, b1, b2, vdot[i], vddot[i]);
+        vddot_new[i] = physics::newmark_acceleration(deps_flow[i], dt, b1, vdot[i], vddot[i]);
+      }
     }
     evaluate_sources(t1, source);
     physics::FlowStep fs;
@@ -1166,6 +1187,7 @@ struct ParallelSimulation::Impl {
     }
     p.swap(p_new);
     vdot.swap(vdot_new);
+    vddot.swap(vddot_new);
     source_n = source;
   }
 
@@ -1667,6 +1689,7 @@ struct ParallelSimulation::Impl {
       c.reals["pdot"] = gather(pdot, 1);
       c.reals["eps_v"] = gather(eps_v, 1);
       c.reals["vdot"] = gather(vdot, 1);
+      if (!vddot.empty()) c.reals["vddot"] = gather(vddot, 1);
       c.reals["source_n"] = gather(source_n, 1);
       c.reals["volume_lag"] = std::vector<double>(model.points.size(), 0.0);
     }
@@ -1745,6 +1768,7 @@ struct ParallelSimulation::Impl {
       points("pdot", pdot, 1);
       points("eps_v", eps_v, 1);
       points("vdot", vdot, 1);
+      if (!vddot.empty()) points("vddot", vddot, 1);
       points("source_n", source_n, 1);
       const auto lag = c.reals.find("volume_lag");
       if (lag != c.reals.end())

@@ -87,8 +87,19 @@ struct Flow::Impl {
   std::vector<double> grav;   ///< [nb] rho_w g . xi [Pa]
   // Per point, fixed.
   std::vector<double> omega0;  ///< [n] sum over all bonds of omega V_j
-  std::vector<double> cst0;    ///< [n] c_i / k_r = G_s (kb / delta) V_H / omega0_i
-  std::vector<double> kap0;    ///< [n] kappa_i / k_r = kb V_H / (2 omega0_i)
+  /// [n] c_i / k_r = G_s (kb / delta) V_H / omega0_i; physics.stabilization: paper: c_i =
+  /// G K_p / (rho_w omega0_i), K_p = 6 rho_w (k/mu) / (pi delta^4) of (13) as printed, with
+  /// no k_r (skr / sdkr below read 1 and 0).
+  std::vector<double> cst0;
+  std::vector<double> kap0;  ///< [n] kappa_i / k_r = kb V_H / (2 omega0_i)
+  /// The relative permeability the stabilization carries (1 in the paper's form) and its
+  /// derivative.
+  double skr(Index i) const {
+    return opt.stabilization == material::StabilizationForm::paper ? 1.0 : kr[i];
+  }
+  double sdkr(Index i) const {
+    return opt.stabilization == material::StabilizationForm::paper ? 0.0 : dkr[i];
+  }
 
   // Bond state.
   std::vector<std::uint8_t> broken;  ///< [nb]
@@ -230,7 +241,9 @@ Flow::Impl::Impl(const discretization::Points& p, const discretization::Family& 
     }
     omega0[i] = w0;
     if (w0 > 0.0) {
-      cst0[i] = m.gs * (m.kb / delta) * horizon_volume / w0;
+      cst0[i] = opt.stabilization == material::StabilizationForm::paper
+                    ? m.gs * 6.0 * m.mobility / (std::numbers::pi * std::pow(delta, 4)) / w0
+                    : m.gs * (m.kb / delta) * horizon_volume / w0;
       kap0[i] = 0.5 * m.kb * horizon_volume / w0;
     }
   }
@@ -353,7 +366,7 @@ void Flow::Impl::evaluate(const double* p) const {
       }
       for (int a = 0; a < D; ++a) gi[a] = g[a];
       const double lami = m.mobility * kr[i];
-      const double ci = cst0[i] * kr[i];
+      const double ci = cst0[i] * skr(i);
       double rs = 0.0;
       for (Index b = fam.begin(i); b < fam.end(i); ++b) {
         if (broken[b]) {
@@ -524,8 +537,8 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
       const double* zi = z.data() + i * D;
       const double* gi = grad.data() + i * D;
       const double lami = lam(i);
-      const double ci = cst0[i] * kr[i];
-      const double dci = cst0[i] * dkr[i];
+      const double ci = cst0[i] * skr(i);
+      const double dci = cst0[i] * sdkr(i);
       at(i) += fac * (lami * dot<D>(hi, hi) - dlam(i) * dot<D>(gi, hi) +
                       ci * (wsum[i] - dot<D>(hi, zi)) - dci * rsum[i]);
       for (Index b = fam.begin(i); b < fam.end(i); ++b) {
@@ -560,8 +573,8 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
         const double* wr = w.data() + r * D;
         const double* xr = xi.data() + r * D;
         const double lamj = lam(j);
-        const double cj = cst0[j] * kr[j];
-        const double dcj = cst0[j] * dkr[j];
+        const double cj = cst0[j] * skr(j);
+        const double dcj = cst0[j] * sdkr(j);
         const double rr = phir - dot<D>(gj, xr);
         at(j) += f * (lamj * dot<D>(hj, wr) - dlam(j) * dot<D>(gj, wr) +
                       omega[r] * cj * (1.0 - dot<D>(hj, xr)) - dcj * omega[r] * rr);
@@ -761,6 +774,10 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
   opt_size(step.volumetric_rate_n, "volumetric_rate_n");
   opt_size(step.source_n, "source_n");
   opt_size(step.skeleton_compliance, "skeleton_compliance");
+  opt_size(step.volumetric_acceleration_n, "volumetric_acceleration_n");
+  if (step.newmark_volume_rate && !(step.beta1 >= 0.5 && step.beta2 >= 0.5)) {
+    throw InputError("", "flow: Newmark beta1, beta2 must be >= 0.5");
+  }
   if (!(step.dt > 0.0)) throw InputError("", "flow: time step must be positive");
   if (!(step.beta3 > 0.0 && step.beta3 <= 1.0)) {
     throw InputError("", "flow: beta3 must lie in (0, 1]");
@@ -780,7 +797,17 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
     const double pdn = step.pressure_rate_n.empty() ? 0.0 : step.pressure_rate_n[i];
     const double src = step.source_n.empty() ? 0.0 : step.source_n[i];
     const double sn = m.sat[i];
-    slope[i] = -sn / storage;
+    // beta3 dt vdot_n+1 = g d eps_v + h: g = 1, h = -(1 - beta3) dt vdot_n (design §6.4), or
+    // the Newmark velocity (64) (UndrainedStep::newmark_volume_rate).
+    double g = 1.0, h = -(1.0 - b3) * dt * vdn;
+    if (step.newmark_volume_rate) {
+      const double r = step.beta2 / step.beta1;
+      const double van =
+          step.volumetric_acceleration_n.empty() ? 0.0 : step.volumetric_acceleration_n[i];
+      g = 2.0 * r * b3;
+      h = -b3 * dt * ((2.0 * r - 1.0) * vdn + dt * (r - 1.0) * van);
+    }
+    slope[i] = -sn * g / storage;
     const double pn = step.pressure_n[i];
     double flux = step.explicit_flow ? b3 * dt * m.div[i] : 0.0;  // (71): outflow positive
     if (step.explicit_flow && step.limit_explicit_flow) {
@@ -795,8 +822,7 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
       flux = (pn - pd) * drained;
     }
     const double p_flux = pn - flux / storage;
-    base[i] = p_flux +
-              (sn * (1.0 - b3) * dt * vdn + (step.explicit_flow ? b3 * dt * src : 0.0)) / storage +
+    base[i] = p_flux + (-sn * h + (step.explicit_flow ? b3 * dt * src : 0.0)) / storage +
               (1.0 - b3) * dt * pdn;
   }
 }

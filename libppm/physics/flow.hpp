@@ -51,6 +51,7 @@
 #include "discretization/family.hpp"
 #include "discretization/points.hpp"
 #include "linalg/csr_matrix.hpp"
+#include "material/elastic.hpp"
 #include "material/influence.hpp"
 #include "material/retention.hpp"
 
@@ -82,6 +83,9 @@ struct FlowOptions {
   /// at the new pressure times its change (Celia et al. 1990's "modified Picard" point: it
   /// does not conserve mass where C varies over the step; the balance error shows it).
   bool paper_storage = false;
+  /// Scale of the flow state's stabilization (physics.stabilization): design §6.1's
+  /// dimensionless G_s (default) or the paper's (13) as printed (material::StabilizationForm).
+  material::StabilizationForm stabilization = material::StabilizationForm::dimensionless;
 };
 
 /// Data of one flow stage n -> n+1. Empty spans read as zero.
@@ -111,6 +115,13 @@ struct UndrainedStep {
   std::span<const double> volumetric_strain_n{};  ///< eps_v,n (porosity phi_n by (12))
   std::span<const double> volumetric_rate_n{};    ///< vdot_n [1/s]
   std::span<const double> source_n{};             ///< s_i at t_n [1/s]
+  /// The volume-coupling rate vdot_n+1 of (71): false (default) — the beta3 rule of design
+  /// §6.4, beta3 dt vdot_n+1 = d eps_v - (1 - beta3) dt vdot_n, so an undrained step gives
+  /// p~ - p_n = -S d eps_v / storage for every beta3; true (physics.volume_rate: paper) —
+  /// the Newmark velocity (64) with beta1, beta2 and volumetric_acceleration_n (newmark_rate).
+  bool newmark_volume_rate = false;
+  double beta1 = 0.6, beta2 = 0.6;                      ///< Newmark (64), with newmark_volume_rate
+  std::span<const double> volumetric_acceleration_n{};  ///< vddot_n [1/s^2] (newmark_volume_rate)
   /// true (default, used by ppm-solve): the paper's (71), with the flow and source terms
   /// of step n explicitly in the predictor. false: fluid mass fixed during the mechanical
   /// stage — with stiff water the skeleton then barely consolidates (Terzaghi 67 % off at
@@ -138,6 +149,25 @@ struct UndrainedStep {
 /// The beta3 rate rule (69), (82), design §6.4: xdot_n+1 = [dx/dt - (1 - beta3) xdot_n]/beta3.
 inline double beta3_rate(double increment, double dt, double beta3, double rate_n) {
   return (increment / dt - (1.0 - beta3) * rate_n) / beta3;
+}
+
+/// The Newmark velocity (64) of a scalar, the volume-coupling rate of the paper's (71),
+/// (84), (99) taken literally (physics.volume_rate: paper, design §6.4):
+/// xdot_n+1 = 2 beta2 / (beta1 dt) dx - (2 beta2/beta1 - 1) xdot_n - dt (beta2/beta1 - 1)
+/// xddot_n. From rest an undrained step then sees 2 beta2 beta3 / beta1 times the volume
+/// change the beta3 rule gives it (2x for beta1 = beta2 = 0.6, beta3 = 1).
+inline double newmark_rate(double increment, double dt, double beta1, double beta2, double rate_n,
+                           double acceleration_n) {
+  const double r = beta2 / beta1;
+  return 2.0 * r / dt * increment - (2.0 * r - 1.0) * rate_n - dt * (r - 1.0) * acceleration_n;
+}
+
+/// The Newmark acceleration (65) of a scalar: xddot_n+1 = 2/(beta1 dt^2) dx - 2/(beta1 dt)
+/// xdot_n - (1/beta1 - 1) xddot_n.
+inline double newmark_acceleration(double increment, double dt, double beta1, double rate_n,
+                                   double acceleration_n) {
+  return 2.0 / (beta1 * dt * dt) * increment - 2.0 / (beta1 * dt) * rate_n -
+         (1.0 / beta1 - 1.0) * acceleration_n;
 }
 
 /// Porosity (12) with J = 1 + eps_v (small strain): phi = 1 - (1 - phi_0)/(1 + eps_v).

@@ -9,7 +9,9 @@
 //    wk_b = rho omega K_i^-1 xi, F_i = I + sum_j eta (x) wk_b V_j, R = Y - F_i xi,
 //    Tbar_i<b> = rho omega (P_i K_i^-1 xi + s_i R) with the dimensionless stabilization of
 //    design §6.1: s_i = G_s (c / delta) / omegabar0_i, omegabar0_i = omega0_i / V_H,
-//    omega0_i = sum over ALL bonds of omega V_j (8), V_H = pi delta^2 (2D), 4/3 pi delta^3.
+//    omega0_i = sum over ALL bonds of omega V_j (8), V_H = pi delta^2 (2D), 4/3 pi delta^3;
+//    physics.stabilization: paper gives the paper's s_i = G C / omega0_i, C = 18 K/(pi
+//    delta^4) of (7) as printed (material::StabilizationForm).
 //    Small strain: P = sigma0 + lambda tr(eps) 1 + 2 mu eps, eps = sym(F - I) (2D plane
 //    strain: the 3D lambda, mu on the in-plane tensors). Neo-Hookean (compressible):
 //    W = mu/2 (tr C - dim) - mu ln J + lambda/2 (ln J)^2 + sigma0 : E, E = (C - 1)/2, so
@@ -19,6 +21,9 @@
 //    K_i^-1 xi on every bond, broken or not (omega, not rho omega); W = 1 for small strain,
 //    the ordinary model and degenerate points, W = J F^-T for neo-Hookean (47). The total
 //    state is T = Tbar - S T_w, so sigma0 = S p 1 cancels bond by bond in an intact body.
+//    MechanicsOptions::paper_water_force: the paper's (46), (49), (52) as printed — every
+//    load q negated (set_water) and, on broken bonds, K_w^-1 xi replaced by the ordinary
+//    kernel (dim/m0) xi (water_kxi).
 //  * Ordinary (LPS) point (18)-(23): e = |Y| - |xi|, theta = (dim/m_v) sum rho omega |xi| e
 //    V_j, t = rho omega [alpha e + kappa' |xi| theta + p0 dim |xi| / m_v], T = t Y/|Y|, with
 //    alpha = beta G / m_v and kappa' = dim K_dim / m_v - alpha / dim, i.e.
@@ -93,6 +98,7 @@ struct MaterialConstants {
   double beta = 0.0;               ///< 15 (3D), 8 (2D)
   double c = 0.0;                  ///< bond micromodulus
   double gs = 0.0;                 ///< G_s
+  double c_paper = 0.0;            ///< the paper's C = 18 K / (pi delta^4) of (7)
   std::array<double, 9> sigma0{};  ///< dim x dim row-major, symmetrized
   double p0 = 0.0;                 ///< tr(sigma0) / dim
 };
@@ -268,14 +274,16 @@ struct Mechanics::Impl {
   /// bond (WaterLoad::fracture_bond): their bonds carry different loads (S p or S_f p_f),
   /// so the water-factor tangent is summed per bond instead of sp * awm.
   mutable std::vector<double> awu;
-  mutable std::vector<std::uint8_t> has_awu;    ///< [n]
-  mutable std::vector<double> theta;            ///< [n]
-  mutable std::vector<double> zord;             ///< [n*dim] sum_j rho omega V_j |xi| n_ij
-  mutable std::vector<double> bn;               ///< [nb*dim] Y/|Y| (ordinary points)
-  mutable std::vector<double> by;               ///< [nb] |Y|
-  mutable std::vector<double> be;               ///< [nb] e
-  mutable std::vector<double> sp;               ///< [n] S p
-  mutable std::vector<double> dsp;              ///< [n] d(S p)/d eps_v (undrained coupling)
+  mutable std::vector<std::uint8_t> has_awu;  ///< [n]
+  mutable std::vector<double> theta;          ///< [n]
+  mutable std::vector<double> zord;           ///< [n*dim] sum_j rho omega V_j |xi| n_ij
+  mutable std::vector<double> bn;             ///< [nb*dim] Y/|Y| (ordinary points)
+  mutable std::vector<double> by;             ///< [nb] |Y|
+  mutable std::vector<double> be;             ///< [nb] e
+  mutable std::vector<double> sp;             ///< [n] S p
+  mutable std::vector<double> dsp;            ///< [n] d(S p)/d eps_v (undrained coupling)
+  /// paper_water_force: the negated fracture loads and slopes (fsp, fdq point here).
+  mutable std::vector<double> fsp_neg, fdq_neg;
   mutable std::vector<double> wpoint;           ///< [n] energy density
   mutable bool has_dsp = false;                 ///< the last water load carried a slope
   mutable const std::uint8_t* fbond = nullptr;  ///< WaterLoad::fracture_bond (null: none)
@@ -345,7 +353,7 @@ struct Mechanics::Impl {
   template <int D>
   void water_direction(Index k, Index b, double* out) const {
     double a[D];
-    matvec<D>(kinv_w.data() + k * D * D, xi.data() + b * D, a);
+    water_kxi<D>(k, b, a);
     if (kind[k] == Kind::small || kind[k] == Kind::neo_hookean) {
       matvec<D>(wt.data() + k * D * D, a, out);
     } else {
@@ -353,6 +361,20 @@ struct Mechanics::Impl {
     }
     for (int c = 0; c < D; ++c) out[c] *= omega[b];
   }
+  /// K_w^-1 xi of point k's water force on bond b: the point's water shape tensor, or on a
+  /// broken bond with paper_water_force the ordinary kernel (dim / m0_k) xi of (49), (52).
+  template <int D>
+  void water_kxi(Index k, Index b, double* a) const {
+    const double* x = xi.data() + b * D;
+    if (opt.paper_water_force && broken[b]) {
+      const double s = m0[k] > 0.0 ? D / m0[k] : 0.0;
+      for (int c = 0; c < D; ++c) a[c] = s * x[c];
+    } else {
+      matvec<D>(kinv_w.data() + k * D * D, x, a);
+    }
+  }
+  /// paper_water_force: hw_i = sum over the bonds that carry water of omega V_j water_kxi.
+  void paper_water_sums();
   void build_pattern() const;
 
   /// The water force (bulk and fracture) acts on bond b = (k -> l) in both directions of
@@ -414,6 +436,12 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
     MaterialConstants c;
     const material::ElasticModuli* mod = nullptr;
     if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&mm.model)) {
+      if (opt.paper_water_force && ce->strain != material::StrainMeasure::small) {
+        throw InputError("",
+                         "mechanics: the paper's water force (physics.water_force: paper) "
+                         "is written for small strain; it does not support strain: "
+                         "neo_hookean");
+      }
       c.ordinary = false;
       c.strain = ce->strain;
       c.influence = ce->influence;
@@ -431,6 +459,7 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
     c.k_dim = dim == 3 ? mod->bulk : mod->plane_strain_bulk();
     c.beta = dim == 3 ? 15.0 : 8.0;
     c.c = material::micromodulus(*mod, dim, delta);
+    c.c_paper = 18.0 * mod->bulk / (std::numbers::pi * std::pow(delta, 4));
     double tr = 0.0;
     for (int a = 0; a < dim; ++a) {
       for (int b = 0; b < dim; ++b) {
@@ -574,7 +603,11 @@ void Mechanics::Impl::update_point(Index i) {
   wsum[i] = ws;
   mv[i] = mvv;
   const double wbar0 = omega0[i] / horizon_volume;
-  stab[i] = wbar0 > 0.0 ? m.gs * (m.c / opt.horizon) / wbar0 : 0.0;
+  if (opt.stabilization == material::StabilizationForm::paper) {
+    stab[i] = omega0[i] > 0.0 ? m.gs * m.c_paper / omega0[i] : 0.0;  // (7) as printed
+  } else {
+    stab[i] = wbar0 > 0.0 ? m.gs * (m.c / opt.horizon) / wbar0 : 0.0;
+  }
   spring_k[i] = wbar0 > 0.0 ? 0.5 * m.c / wbar0 : 0.0;
   if (m.ordinary) {
     kind[i] = Kind::ordinary;
@@ -601,6 +634,10 @@ void Mechanics::Impl::update_all() {
     if (!shape_ok[i]) degenerate.points.push_back(i);
     any_hanging = any_hanging || hanging[i];
     linear_tangent = linear_tangent && (kind[i] == Kind::small || kind[i] == Kind::spring);
+  }
+  if (opt.paper_water_force) {
+    paper_water_sums();
+    return;
   }
   // hw without the bonds that carry no water force (0 at a hanging point); the points
   // with no hanging neighbour keep update_point's value bitwise.
@@ -664,6 +701,20 @@ void Mechanics::Impl::set_water(const WaterLoad& water) const {
     fbond = water.fracture_bond.data();
     fsp = water.fracture_saturation_pressure.data();
   }
+  if (opt.paper_water_force) {
+    // The paper's signs (46), (49), (52): every water load enters negated.
+    for (Index i = 0; has_dsp && i < n; ++i) dsp[i] = -dsp[i];
+    if (fsp) {
+      fsp_neg.resize(n);
+      for (Index i = 0; i < n; ++i) fsp_neg[i] = -fsp[i];
+      fsp = fsp_neg.data();
+    }
+    if (fdq) {
+      fdq_neg.resize(n);
+      for (Index i = 0; i < n; ++i) fdq_neg[i] = -fdq[i];
+      fdq = fdq_neg.data();
+    }
+  }
   if (water.saturation_pressure.empty()) {
     std::fill(sp.begin(), sp.end(), 0.0);
     return;
@@ -672,6 +723,29 @@ void Mechanics::Impl::set_water(const WaterLoad& water) const {
     throw InputError("", "mechanics: water load must have one value per point");
   }
   std::copy(water.saturation_pressure.begin(), water.saturation_pressure.end(), sp.begin());
+  if (opt.paper_water_force)
+    for (double& v : sp) v = -v;
+}
+
+void Mechanics::Impl::paper_water_sums() {
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double raw[3] = {0.0, 0.0, 0.0};
+    if (!(any_hanging && hanging[i])) {
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (!water_on(i, b)) continue;
+        const double wv = omega[b] * pts.volume[fam.neighbors[b]];
+        double a[3];
+        if (dim == 2) {
+          water_kxi<2>(i, b, a);
+        } else {
+          water_kxi<3>(i, b, a);
+        }
+        for (int c = 0; c < dim; ++c) raw[c] += wv * a[c];
+      }
+    }
+    std::copy(raw, raw + dim, hw.begin() + i * dim);
+  }
 }
 
 template <int D>
@@ -819,6 +893,7 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
       }
       if (spk != 0.0) {
         double wa[D];
+        if (opt.paper_water_force && broken[b]) water_kxi<D>(k, b, a);
         matvec<D>(wt.data() + k * D * D, a, wa);
         for (int c = 0; c < D; ++c) tw[c] = omega[b] * spk * wa[c];
       } else {
@@ -848,7 +923,7 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
   }
   if (spk != 0.0) {
     double a[D];
-    matvec<D>(kinv_w.data() + k * D * D, x, a);
+    water_kxi<D>(k, b, a);
     for (int c = 0; c < D; ++c) tw[c] = omega[b] * spk * a[c];
   } else {
     for (int c = 0; c < D; ++c) tw[c] = 0.0;
@@ -1252,15 +1327,15 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
     if (fbond) {
       // hw_i without the fracture bonds (their water force does not depend on eps_v);
       // hw_i already lacks the bonds to hanging neighbours.
-      double raw[D], hwe[D];
-      for (int x = 0; x < D; ++x) raw[x] = 0.0;
+      double hwe[D];
+      for (int x = 0; x < D; ++x) hwe[x] = hw[i * D + x];
       for (Index b = fam.begin(i); b < fam.end(i); ++b) {
         if (!fbond[b] || !water_on(i, b)) continue;
         const double wv = omega[b] * vol[fam.neighbors[b]];
-        for (int x = 0; x < D; ++x) raw[x] += wv * xi[b * D + x];
+        double a[D];
+        water_kxi<D>(i, b, a);
+        for (int x = 0; x < D; ++x) hwe[x] -= wv * a[x];
       }
-      matvec<D>(kinv_w.data() + i * D2, raw, hwe);
-      for (int x = 0; x < D; ++x) hwe[x] = hw[i * D + x] - hwe[x];
       matvec<D>(wt.data() + i * D2, hwe, v);
     } else {
       matvec<D>(wt.data() + i * D2, hw.data() + i * D, v);
@@ -1274,7 +1349,7 @@ void Mechanics::Impl::coupling_tangent(Index i, double* buf, const Index* slot_o
     const Index r = fam.reverse[b];
     if (fbond && fbond[r]) continue;
     double a[D], v[D];
-    matvec<D>(kinv_w.data() + j * D2, xi.data() + r * D, a);
+    water_kxi<D>(j, r, a);
     matvec<D>(wt.data() + j * D2, a, v);
     const double c = -vi * vol[j] * omega[r] * dsp[j];
     for (int x = 0; x < D; ++x) v[x] *= c;

@@ -37,6 +37,19 @@ struct MechanicsOptions {
   /// Reciprocal condition number of the shape tensor below which a point counts as
   /// degenerate: its correspondence part is replaced by bond-based springs (reported).
   double shape_rcond_min = 1e-6;
+  /// Scale of the correspondence stabilization (physics.stabilization): design §6.1's
+  /// dimensionless form (default) or the paper's (7) as printed (material::StabilizationForm).
+  material::StabilizationForm stabilization = material::StabilizationForm::dimensionless;
+  /// The paper's water-force signs and kernels (physics.water_force: paper; design §6.1):
+  /// (46) T_w = -omega P_w K^-1 xi entering (1) as T - S T_w, i.e. every water force of the
+  /// consistent reading with the opposite sign, and on broken bonds the ordinary kernel of
+  /// (49), (52), T_w = -(dim omega |xi| / m_v) p xi/|xi| (the correspondence kernel with the
+  /// isotropic shape tensor K = (m0/dim) 1; the paper's 3 read as dim, its unit vector
+  /// Y/|Y| as xi/|xi| for the small-strain model, and its missing |xi| of (22) restored).
+  /// The zero-total-stress state then doubles instead of cancelling, and a fracture
+  /// pressure pulls the crack faces together. Small strain only (the constructor refuses
+  /// neo-Hookean points).
+  bool paper_water_force = false;
 };
 
 /// Water load on the skeleton (design §6.1): per point, S_r * p_w (the product the

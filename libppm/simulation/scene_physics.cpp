@@ -53,7 +53,9 @@ double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m) {
 
 bool water_balance_acceptable(const io::Scene& s, double relative_error, double t1, double dt,
                               std::string* why) {
+  // The paper's storage and volume-rate forms do not conserve water: recorded, not refused.
   if (s.physics.storage == io::StorageForm::paper) return true;
+  if (s.physics.volume_rate == io::VolumeRateRule::paper) return true;
   const double limit = s.solver.max_water_balance_error;
   if (std::abs(relative_error) <= limit) return true;
   // A converged flow stage whose water does not balance: the step is rejected (cut back),

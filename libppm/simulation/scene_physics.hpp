@@ -25,8 +25,8 @@ double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m);
 
 /// The water-balance guard of a converged flow stage (solver.max_water_balance_error): true
 /// when the stage's relative balance error is acceptable, i.e. within the limit, or the
-/// scene uses the paper's storage (which does not conserve mass: its error is recorded,
-/// not refused). Otherwise false, with the reason in *why (when given).
+/// scene uses the paper's storage or volume rate (which do not conserve mass: the error is
+/// recorded, not refused). Otherwise false, with the reason in *why (when given).
 bool water_balance_acceptable(const io::Scene& s, double relative_error, double t1, double dt,
                               std::string* why);
 

@@ -264,7 +264,10 @@ struct Simulation::Impl {
   std::unique_ptr<linalg::LinearSolver> flow_linear;
   std::unique_ptr<solver::Newton> flow_newton;
   std::vector<double> p, pdot, eps_v, vdot;  // state at t_n
-  std::vector<double> trf_n;                 // tr F(u_n) with the bonds of step n
+  // physics.volume_rate: paper: the volumetric acceleration of the Newmark rule (65) at t_n
+  // and its update (empty otherwise).
+  std::vector<double> vddot, vddot_new;
+  std::vector<double> trf_n;  // tr F(u_n) with the bonds of step n
   // Fixed-stress split: the flow stage's extra volume S_n^2 (p - p_ref)/K_p that the
   // displacement has not yet realized (eps_v = tr F(u) - 1 + lag); zero otherwise.
   io::SplitScheme split = io::SplitScheme::undrained;
@@ -346,6 +349,8 @@ struct Simulation::Impl {
     mo.family.periodic = m.periodic;
     mo.family.period = m.period;
     mo.threads = threads;
+    mo.stabilization = s.physics.stabilization;
+    mo.paper_water_force = s.physics.water_force == io::WaterForceRule::paper;
     mech_threads = threads;
     mech = std::make_unique<physics::Mechanics>(m.points, m.family, mats, m.points.region, mo);
 
@@ -538,6 +543,7 @@ struct Simulation::Impl {
     opt.gravity = {s.physics.gravity[0], s.physics.gravity[1], s.physics.gravity[2]};
     opt.threads = threads;
     opt.paper_storage = s.physics.storage == io::StorageForm::paper;
+    opt.stabilization = s.physics.stabilization;
     flow = std::make_unique<physics::Flow>(m.points, m.family, mats, m.points.region, opt);
     flow->update_bonds(broken);
     flow_system = std::make_unique<FlowSystem>(*flow, nonlinear);
@@ -559,6 +565,10 @@ struct Simulation::Impl {
                     &sp,     &dsp,   &deps,    &source, &source_n, &p_new,     &vdot_new,
                     &flow_r, &lag,   &lag_new, &inv_kp, &comp,     &deps_flow, &sat_n})
       v->assign(n, 0.0);
+    if (s.physics.volume_rate == io::VolumeRateRule::paper) {
+      vddot.assign(n, 0.0);
+      vddot_new.assign(n, 0.0);
+    }
     split = s.physics.split;
     for (Index i = 0; i < n; ++i) {
       const auto& mod =
@@ -649,6 +659,9 @@ struct Simulation::Impl {
     opt.scale = s.physics.fracture_scale == io::FractureScaleRule::paper
                     ? physics::FractureScale::paper
                     : physics::FractureScale::band;
+    opt.aperture_rule = s.physics.aperture == io::ApertureChoice::paper
+                            ? physics::ApertureRule::paper
+                            : physics::ApertureRule::normal_opening;
     for (const auto& ms : s.materials)
       if (ms.fracture && ms.fracture->damage_threshold) {
         opt.damage_threshold = *ms.fracture->damage_threshold;
@@ -780,6 +793,10 @@ struct Simulation::Impl {
     us.volumetric_strain_n = eps_v;
     us.volumetric_rate_n = vdot;
     us.source_n = source_n;
+    us.newmark_volume_rate = scene.physics.volume_rate == io::VolumeRateRule::paper;
+    us.beta1 = scene.time.beta1;
+    us.beta2 = scene.time.beta2;
+    us.volumetric_acceleration_n = vddot;
     // undrained: the paper's (71), the step-n flux in the predictor: with stiff water
     // (M >> K_v) the mechanical stage is nearly isochoric, so this term is what lets the
     // skeleton consolidate (without it Terzaghi is 67 % off). fixed_stress / drained: the
@@ -855,12 +872,27 @@ struct Simulation::Impl {
   }
 
   /// The flow stage (84)-(90) on the updated configuration x. False when Newton fails.
+  /// vdot_n+1 (and vddot_n+1) of the volume change deps_flow: the beta3 rule, or the
+  /// Newmark rule (64), (65) with physics.volume_rate: paper.
+  void volume_rates(double dt) {
+    const double b3 = scene.time.beta3;
+    if (vddot.empty()) {
+      for (Index i = 0; i < n_points; ++i)
+        vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
+      return;
+    }
+    const double b1 = scene.time.beta1, b2 = scene.time.beta2;
+    for (Index i = 0; i < n_points; ++i) {
+      vdot_new[i] = physics::newmark_rate(deps_flow[i], dt, b1, b2, vdot[i], vddot[i]);
+      vddot_new[i] = physics::newmark_acceleration(deps_flow[i], dt, b1, vdot[i], vddot[i]);
+    }
+  }
+
   bool flow_stage(double dt, double t1, std::string* why) {
     const double b3 = scene.time.beta3;
-    for (Index i = 0; i < n_points; ++i) {
+    for (Index i = 0; i < n_points; ++i)
       deps_flow[i] = deps[i] - lag[i];  // volume change of the flow state in this stage
-      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
-    }
+    volume_rates(dt);
     evaluate_sources(t1, source);
     physics::FlowStep fs;
     fs.dt = dt;
@@ -936,8 +968,8 @@ struct Simulation::Impl {
     for (Index i = 0; i < n_points; ++i) {
       lag_new[i] = comp[i] * (p_new[i] - p_tilde[i]);
       deps_flow[i] += lag_new[i];
-      vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
     }
+    volume_rates(dt);
     std::vector<double> eps1(eps_v);
     for (Index i = 0; i < n_points; ++i) eps1[i] += deps_flow[i];
     const double m1 = flow->water_mass(p_new, eps1) + m1_fracture;
@@ -1028,6 +1060,7 @@ struct Simulation::Impl {
     lag.swap(lag_new);
     p.swap(p_new);
     vdot.swap(vdot_new);
+    vddot.swap(vddot_new);
     source_n = source;
   }
 
@@ -1553,6 +1586,7 @@ struct Simulation::Impl {
       c.reals["pdot"] = pdot;
       c.reals["eps_v"] = eps_v;
       c.reals["vdot"] = vdot;
+      if (!vddot.empty()) c.reals["vddot"] = vddot;
       c.reals["source_n"] = source_n;
       c.reals["volume_lag"] = lag;
     }
@@ -1660,6 +1694,7 @@ struct Simulation::Impl {
       real("pdot", pdot);
       real("eps_v", eps_v);
       real("vdot", vdot);
+      if (!vddot.empty()) real("vddot", vddot);
       real("source_n", source_n);
       real("volume_lag", lag);
       flow->update_bonds(broken);

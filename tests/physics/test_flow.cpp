@@ -527,6 +527,70 @@ INSTANTIATE_TEST_SUITE_P(Models, FlowTangent,
                                            TangentCase{2, 3}, TangentCase{2, 4}, TangentCase{3, 1},
                                            TangentCase{3, 3}));
 
+// The paper's stabilization scale (physics.stabilization: paper, (13) as printed: G K_p /
+// omega0, K_p = 6 rho_w (k/mu) / (pi delta^4), no k_r). Saturated (k_r = 1) it is the
+// dimensionless form with G_s = G / (pi delta^2) in 2D and 3 G / (4 pi delta^2) in 3D
+// (material::StabilizationForm), bond by bond; unsaturated it does not scale with k_r, and
+// its tangent (no dk_r term) matches central differences.
+TEST(FlowStabilization, PaperFormIsTheDimensionlessFormWithAScaledG) {
+  const double d = 0.01;
+  for (const int dim : {2, 3}) {
+    const Scene s = dim == 2 ? make_scene(2, {8, 7, 1}, d, 3.0) : make_scene(3, {5, 5, 4}, d, 2.0);
+    const Index np = s.points.size();
+    std::vector<std::uint8_t> broken;
+    damage(s, broken, 0.12, 23);
+    const double g_paper = 3.0e-4;  // [m^2]
+    const double pi = std::numbers::pi;
+    const double g_s = dim == 2 ? g_paper / (pi * s.delta * s.delta)
+                                : 3.0 * g_paper / (4.0 * pi * s.delta * s.delta);
+    auto build = [&](RetentionModel r, double gs, ppm::material::StabilizationForm form) {
+      FlowOptions o;
+      o.horizon = s.delta;
+      o.family = s.family_options;
+      o.stabilization = form;
+      Flow f(s.points, s.family, {material(r, 1e-12, gs)}, std::vector<std::int32_t>(np, 0), o);
+      f.update_bonds(broken);
+      return f;
+    };
+    using ppm::material::StabilizationForm;
+    const std::vector<double> pn = random_vector(np, 0.0, 1.0e5, 7);
+    const FlowStep step{1e-2, pn, {}, {}, {}};
+    {
+      const Flow paper = build(SaturatedRetention{}, g_paper, StabilizationForm::paper);
+      const Flow dimless = build(SaturatedRetention{}, g_s, StabilizationForm::dimensionless);
+      const Flow unit = build(SaturatedRetention{}, 1.0, StabilizationForm::dimensionless);
+      const std::vector<double> p = random_vector(np, 0.0, 2.0e5, 29);
+      std::vector<double> ra(np), rb(np), rc(np);
+      paper.residual(p, step, ra);
+      dimless.residual(p, step, rb);
+      unit.residual(p, step, rc);
+      double diff = 0.0, other = 0.0;
+      for (Index i = 0; i < np; ++i) {
+        diff = std::max(diff, std::abs(ra[i] - rb[i]));
+        other = std::max(other, std::abs(ra[i] - rc[i]));
+      }
+      EXPECT_LT(diff, 1e-12 * max_abs(rb)) << "dim " << dim;
+      EXPECT_GT(other, 1e-3 * max_abs(rb)) << "dim " << dim;  // G matters
+    }
+    const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+    const Flow paper = build(vg, g_paper, StabilizationForm::paper);
+    const Flow dimless = build(vg, g_s, StabilizationForm::dimensionless);
+    const std::vector<double> p = random_vector(np, -8.0e4, -1.0e4, 29);
+    std::vector<double> pu(np);
+    for (Index i = 0; i < np; ++i) pu[i] = 0.9 * p[i];
+    const FlowStep us{1.0, pu, {}, {}, {}};
+    const double e = flow_tangent_error(paper, p, us, 1e-3);
+    EXPECT_LT(e, 1e-6) << "dim " << dim;
+    std::vector<double> ra(np), rb(np);
+    paper.residual(p, us, ra);
+    dimless.residual(p, us, rb);
+    double diff = 0.0;
+    for (Index i = 0; i < np; ++i) diff = std::max(diff, std::abs(ra[i] - rb[i]));
+    EXPECT_GT(diff, 1e-3 * max_abs(rb)) << "dim " << dim;  // k_r < 1 is not in the paper's form
+    RecordProperty("paper_tangent_error_" + std::to_string(dim), sci(e));
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // (6) One undrained step (oracles.md): p~ - p_n = -S_n d eps / [phi_n (C_n + S_n/K_w)] for
 // beta3 = 1 and 1/2, from rest and with consistent undrained rates.
@@ -570,6 +634,67 @@ TEST(FlowUndrained, PredictorMatchesOracle) {
       }
     }
   }
+}
+
+// physics.volume_rate: paper — the Newmark velocity (64) as the volume-coupling rate of
+// (71): from rest the undrained step sees 2 beta2 beta3 / beta1 times the oracle (design
+// §6.4), and with consistent Newmark rates of step n the predictor is the affine function
+// of d eps_v that (64) and (73) give.
+TEST(FlowUndrained, NewmarkVolumeRateScalesTheFirstStep) {
+  const double d = 0.01;
+  const Scene s = make_scene(2, {8, 8, 1}, d, 3.0, {true, true, false});
+  const Index np = s.points.size();
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  for (const RetentionModel& r : {RetentionModel{SaturatedRetention{}}, RetentionModel{vg}}) {
+    const double pn0 = std::holds_alternative<SaturatedRetention>(r) ? 1.0e5 : -3.0e4;
+    const Flow flow = make_flow(s, {material(r)});
+    const double eps_n = -2e-3, deps = -1e-4, dt = 0.1;
+    const auto rs = ppm::material::evaluate(r, pn0);
+    const double storage =
+        ppm::physics::porosity(0.3, eps_n) * (rs.d_saturation + rs.saturation / 2.2e9);
+    const double oracle = -rs.saturation * deps / storage;
+    struct Betas {
+      double b1, b2, b3;
+    };
+    for (const Betas b : {Betas{0.6, 0.6, 1.0}, Betas{0.7, 0.55, 0.5}, Betas{0.5, 0.5, 1.0}}) {
+      for (const bool rates : {false, true}) {
+        const double vdn = rates ? 3e-4 : 0.0, van = rates ? -2e-3 : 0.0;
+        const double pdn = rates ? 40.0 : 0.0;
+        const std::vector<double> pn(np, pn0), epsn(np, eps_n), de(np, deps);
+        const std::vector<double> vn(np, vdn), va(np, van), pd(np, pdn);
+        UndrainedStep step{.dt = dt,
+                           .beta3 = b.b3,
+                           .pressure_n = pn,
+                           .pressure_rate_n = pd,
+                           .volumetric_strain_n = epsn,
+                           .volumetric_rate_n = vn,
+                           .source_n = {}};
+        step.newmark_volume_rate = true;
+        step.beta1 = b.b1;
+        step.beta2 = b.b2;
+        step.volumetric_acceleration_n = va;
+        std::vector<double> pt(np), slope(np);
+        flow.predictor(step, de, pt, slope);
+        // (73) with (71): p~ - p_n = beta3 dt pdot~ + (1 - beta3) dt pdot_n, pdot~ = -S vdot /
+        // storage, vdot the Newmark velocity of d eps_v.
+        const double vdot = ppm::physics::newmark_rate(deps, dt, b.b1, b.b2, vdn, van);
+        const double expected =
+            -b.b3 * dt * rs.saturation * vdot / storage + (1.0 - b.b3) * dt * pdn;
+        for (Index i = 0; i < np; ++i) {
+          EXPECT_NEAR((pt[i] - pn0) / expected, 1.0, 1e-10) << b.b1 << " " << b.b2 << " " << b.b3;
+          if (!rates) {
+            EXPECT_NEAR((pt[i] - pn0) / oracle, 2.0 * b.b2 * b.b3 / b.b1, 1e-10);
+          }
+        }
+      }
+    }
+  }
+  // The Newmark rule itself: a quadratic x(t) = x0 + v0 t + a0 t^2 / 2 with beta1 = 1/2,
+  // beta2 = 1/2 (the trapezoidal rule) is reproduced exactly.
+  const double v0 = 0.3, a0 = -1.5, dt = 0.2;
+  const double dx = v0 * dt + 0.5 * a0 * dt * dt;
+  EXPECT_NEAR(ppm::physics::newmark_rate(dx, dt, 0.5, 0.5, v0, a0), v0 + a0 * dt, 1e-14);
+  EXPECT_NEAR(ppm::physics::newmark_acceleration(dx, dt, 0.5, v0, a0), a0, 1e-12);
 }
 
 // The same through the mechanics: an affinely compressed open block, d eps_v = tr F - dim
@@ -682,6 +807,7 @@ struct CouplingCase {
   int dim;
   int model;  // 0 small-strain correspondence, 1 neo-Hookean, 2 ordinary
   bool saturated;
+  bool paper = false;  // MechanicsOptions::paper_water_force (the paper's (46), (49))
 };
 
 class FlowCoupling : public ::testing::TestWithParam<CouplingCase> {};
@@ -709,6 +835,7 @@ TEST_P(FlowCoupling, MechanicsTangentMatchesCentralDifferences) {
   ppm::physics::MechanicsOptions mo;
   mo.horizon = s.delta;
   mo.family = s.family_options;
+  mo.paper_water_force = tc.paper;
   ppm::physics::Mechanics mech(s.points, s.family, {{model, {}}}, std::vector<std::int32_t>(np, 0),
                                mo);
   const auto& deg = mech.update_bonds(broken);
@@ -779,7 +906,10 @@ TEST_P(FlowCoupling, MechanicsTangentMatchesCentralDifferences) {
 INSTANTIATE_TEST_SUITE_P(Models, FlowCoupling,
                          ::testing::Values(CouplingCase{2, 0, false}, CouplingCase{2, 0, true},
                                            CouplingCase{2, 1, false}, CouplingCase{2, 2, false},
-                                           CouplingCase{3, 0, false}, CouplingCase{3, 1, true}));
+                                           CouplingCase{3, 0, false}, CouplingCase{3, 1, true},
+                                           CouplingCase{2, 0, false, true},
+                                           CouplingCase{2, 2, false, true},
+                                           CouplingCase{3, 0, true, true}));
 
 // ---------------------------------------------------------------------------------------
 // (8) Flow-only diffusion on a rigid column against the Terzaghi-form series

@@ -7,6 +7,7 @@
 // hanging points (unbroken bonds not spanning every direction).
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <algorithm>
 #include <cmath>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "discretization/crack.hpp"
 #include "discretization/family.hpp"
 #include "discretization/points.hpp"
@@ -581,6 +583,36 @@ TEST(FractureCubicLaw, ApertureOfUniformOpening) {
     const auto col = s.points.lattice[2 * ff.fracture_points()[f]];
     EXPECT_NEAR(raw[f], a, (col >= 3 && col <= 16 ? 1e-12 : 0.1) * a) << "column " << col;
   }
+  // The paper's per-bond aperture (43)-(44) (physics.aperture: paper): the mean over the
+  // broken bonds of c = |Y| cos psi - |xi| = eta . xi/|xi| (psi between Y and xi), i.e. a
+  // |xi_y|/|xi| on each crossing bond: less than the opening, by the mean cosine.
+  FractureFlowOptions po;
+  po.aperture_rule = ppm::physics::ApertureRule::paper;
+  const FractureFlow paper = make_fracture(s, material(SaturatedRetention{}, 0.0), {}, po);
+  ASSERT_EQ(paper.num_fracture_points(), ff.num_fracture_points());
+  paper.aperture(u, raw);
+  double lo = 1.0, hi = 0.0;
+  for (Index f = 0; f < paper.num_fracture_points(); ++f) {
+    const Index i = paper.fracture_points()[f];
+    const auto col = s.points.lattice[2 * i];
+    if (col < 3 || col > 16) continue;
+    double sum = 0.0;
+    int used = 0;
+    for (Index b = s.family.begin(i); b < s.family.end(i); ++b) {
+      if (!s.family.precut[b]) continue;
+      const Index j = s.family.neighbors[b];
+      const double dx = s.points.x[2 * j] - s.points.x[2 * i];
+      const double dy = s.points.x[2 * j + 1] - s.points.x[2 * i + 1];
+      sum += std::abs(dy) / std::hypot(dx, dy);
+      ++used;
+    }
+    ASSERT_GT(used, 0);
+    EXPECT_NEAR(raw[f], a * sum / used, 1e-12 * a) << "column " << col;
+    lo = std::min(lo, raw[f] / a);
+    hi = std::max(hi, raw[f] / a);
+  }
+  EXPECT_LT(hi, 1.0);
+  RecordProperty("paper_aperture_over_opening", sci(lo) + " - " + sci(hi));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -798,7 +830,7 @@ TEST(UndrainedFracture, ApertureGradientIsExact) {
   }
 }
 
-void check_fracture_load_tangent(int dim, bool crossing, bool neo = false) {
+void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool paper = false) {
   const double d = 0.01;
   Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
   if (dim == 2) {
@@ -817,6 +849,7 @@ void check_fracture_load_tangent(int dim, bool crossing, bool neo = false) {
   ppm::physics::MechanicsOptions mo;
   mo.horizon = s.delta;
   mo.family = s.family_options;
+  mo.paper_water_force = paper;
   ppm::physics::Mechanics mech(s.points, s.family, {{ce, {}}}, std::vector<std::int32_t>(np, 0),
                                mo);
   // An open crack (a = 1e-3 d) with a random perturbation; the water of an opening of
@@ -884,6 +917,112 @@ TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
 TEST(UndrainedFracture, NeoHookeanMechanicsTangentMatchesCentralDifferences) {
   for (const int dim : {2, 3})
     for (const bool crossing : {false, true}) check_fracture_load_tangent(dim, crossing, true);
+}
+
+// The paper's water force (MechanicsOptions::paper_water_force, physics.water_force: paper):
+// its fracture-load tangent (through the ordinary kernel on the broken bonds, negated).
+TEST(UndrainedFracture, PaperWaterForceTangentMatchesCentralDifferences) {
+  for (const int dim : {2, 3})
+    for (const bool crossing : {false, true})
+      check_fracture_load_tangent(dim, crossing, false, true);
+}
+
+// The paper's water force against a direct summation: the water part of f_int,i is
+//   V_i sum_j V_j [q_i omega k_i<ij> - q_j omega k_j<ji>],
+// k = K_i^-1 xi on every bond (the consistent reading, design §6.1), and for the paper's
+// (46), (49), (52) the same with every q negated and k = (dim/m0_i) xi on broken bonds.
+// The consistent one cancels the zero-total-stress state's effective stress bond by bond;
+// the paper's doubles it.
+TEST(PaperWaterForce, SignsAndOrdinaryKernelOnBrokenBonds) {
+  const double d = 0.01;
+  for (const int dim : {2, 3}) {
+    Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+    if (dim == 2) {
+      cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
+    } else {
+      cut_plane(s, 2.5 * d, 1.0);
+    }
+    const Index np = s.points.size(), nd = np * dim;
+    const Family& fam = s.family;
+    ppm::material::CorrespondenceElastic ce;
+    ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+    ppm::physics::MechanicsOptions mo;
+    mo.horizon = s.delta;
+    mo.family = s.family_options;
+    const ppm::physics::Mechanics consistent(s.points, fam, {{ce, {}}},
+                                             std::vector<std::int32_t>(np, 0), mo);
+    mo.paper_water_force = true;
+    const ppm::physics::Mechanics paper(s.points, fam, {{ce, {}}}, std::vector<std::int32_t>(np, 0),
+                                        mo);
+    ASSERT_TRUE(consistent.degenerate_points().points.empty());
+    const auto sp = random_vector(np, -3e4, -1e4, 67);
+    const auto u = random_vector(nd, -1e-4 * d, 1e-4 * d, 71);
+    std::vector<double> f_dry(nd), f_c(nd), f_p(nd);
+    consistent.internal_force(u, ppm::physics::WaterLoad{}, f_dry);
+    consistent.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f_c);
+    paper.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f_p);
+    // Direct summation.
+    std::vector<Eigen::MatrixXd> kinv(np);
+    std::vector<double> m0(np, 0.0);
+    auto xi = [&](Index i, Index b) {
+      Eigen::VectorXd x(dim);
+      for (int a = 0; a < dim; ++a)
+        x[a] = s.points.x[fam.neighbors[b] * dim + a] - s.points.x[i * dim + a];
+      return x;
+    };
+    auto omega = [&](Index i, Index b) {
+      return ppm::material::influence(Influence::constant, xi(i, b).norm(), s.delta);
+    };
+    for (Index i = 0; i < np; ++i) {
+      Eigen::MatrixXd k = Eigen::MatrixXd::Zero(dim, dim);
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Eigen::VectorXd x = xi(i, b);
+        const double wv = omega(i, b) * s.points.volume[fam.neighbors[b]];
+        m0[i] += wv * x.squaredNorm();
+        if (!fam.precut[b]) k += wv * x * x.transpose();
+      }
+      kinv[i] = k.inverse();
+    }
+    auto kernel = [&](Index i, Index b, bool literal) -> Eigen::VectorXd {
+      const Eigen::VectorXd x = xi(i, b);
+      if (literal && fam.precut[b]) return (dim / m0[i]) * x;
+      return kinv[i] * x;
+    };
+    double err_c = 0.0, err_p = 0.0, scale = 0.0, differs = 0.0;
+    for (Index i = 0; i < np; ++i) {
+      Eigen::VectorXd wc = Eigen::VectorXd::Zero(dim), wp = wc;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b], r = fam.reverse[b];
+        const double vv = s.points.volume[i] * s.points.volume[j];
+        wc += vv * (sp[i] * omega(i, b) * kernel(i, b, false) -
+                    sp[j] * omega(j, r) * kernel(j, r, false));
+        wp -= vv *
+              (sp[i] * omega(i, b) * kernel(i, b, true) - sp[j] * omega(j, r) * kernel(j, r, true));
+      }
+      for (int a = 0; a < dim; ++a) {
+        const Index q = i * dim + a;
+        err_c = std::max(err_c, std::abs(f_c[q] - f_dry[q] - wc[a]));
+        err_p = std::max(err_p, std::abs(f_p[q] - f_dry[q] - wp[a]));
+        scale = std::max(scale, std::abs(wc[a]));
+        differs = std::max(differs, std::abs(wp[a] + wc[a]));  // 0 if only the sign changed
+      }
+    }
+    EXPECT_LT(err_c, 1e-10 * scale) << "dim " << dim;
+    EXPECT_LT(err_p, 1e-10 * scale) << "dim " << dim;
+    EXPECT_GT(differs, 1e-3 * scale) << "dim " << dim;  // the broken bonds' kernel differs
+  }
+  // Small strain only.
+  ppm::material::CorrespondenceElastic neo;
+  neo.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+  neo.strain = ppm::material::StrainMeasure::neo_hookean;
+  const Scene s = make_scene(2, {6, 6, 1}, d, 3.0);
+  ppm::physics::MechanicsOptions mo;
+  mo.horizon = s.delta;
+  mo.family = s.family_options;
+  mo.paper_water_force = true;
+  EXPECT_THROW(ppm::physics::Mechanics(s.points, s.family, {{neo, {}}},
+                                       std::vector<std::int32_t>(s.points.size(), 0), mo),
+               ppm::InputError);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -22,3 +22,7 @@ ppm_add_test(test_solver_paths SOURCES test_solver_paths.cpp LIBS ppm::simulatio
 # The zero-total-stress initial state at rest, and with a pre-cut crack (issue 4).
 ppm_add_test(test_initial_state SOURCES test_initial_state.cpp LIBS ppm::simulation
              LABELS unit verification)
+# physics.volume_rate: the beta3 rule is exact for an undrained step, the paper's Newmark
+# velocity (64) oscillates (issue 4).
+ppm_add_test(test_volume_rate SOURCES test_volume_rate.cpp LIBS ppm::simulation
+             LABELS unit verification)

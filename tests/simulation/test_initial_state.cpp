@@ -11,13 +11,15 @@
 #include <iostream>
 #include <sstream>
 
+#include "core/error.hpp"
+#include "io/scene.hpp"
 #include "simulation/model_builder.hpp"
 #include "simulation/simulation.hpp"
 
 namespace ppm::simulation {
 namespace {
 
-std::string free_body(bool cracked) {
+std::string free_body(bool cracked, const std::string& water_force = "consistent") {
   std::ostringstream os;
   os << "ppm: 1\ndimension: 2\ngeometry:\n"
      << "  domain: {box: {min: [0, 0], max: [0.02, 0.02]}}\n  spacing: 0.001\n"
@@ -28,7 +30,7 @@ std::string free_body(bool cracked) {
      << "    shear_modulus: 0.6e7\n    porosity: 0.4\n"
      << "    fluid: {permeability: 1.0e-15, retention: {model: van_genuchten, n: 1.8, "
         "air_entry: 1.0e4}}\n"
-     << "physics: {fluid: unsaturated, inertia: false}\n"
+     << "physics: {fluid: unsaturated, inertia: false, water_force: " << water_force << "}\n"
      << "initial: {suction: 2.0e4, zero_total_stress: true}\n"
      << "boundary_conditions:\n  - {set: pin, displacement: {x: 0, y: 0}}\n"
      << "time: {end: 100, step: 1}\n";
@@ -39,8 +41,8 @@ struct Motion {
   double max_u = 0.0, max_dp = 0.0, u_near_crack = 0.0, u_far = 0.0;
 };
 
-Motion run_free_body(bool cracked) {
-  const auto scene = io::parse_scene_text(free_body(cracked), "free_body.yaml");
+Motion run_free_body(bool cracked, const std::string& water_force = "consistent") {
+  const auto scene = io::parse_scene_text(free_body(cracked, water_force), "free_body.yaml");
   const auto model = build_model(scene);
   Simulation sim(scene, model);
   const double p0 = sim.pressure()[0];
@@ -70,6 +72,21 @@ TEST(InitialState, IntactZeroTotalStressBodyStaysAtRestFor100Steps) {
   std::cout << "intact: max |u| = " << m.max_u << " m, max |p - p0| = " << m.max_dp << " Pa\n";
   EXPECT_LT(m.max_u, 1e-12 * 0.001);  // round-off of a 1 mm lattice
   EXPECT_LT(m.max_dp, 1e-9 * 2.0e4);
+}
+
+// physics.water_force: paper — (46)'s sign: the water force adds to the effective stress
+// instead of cancelling it, so the free body carries twice the initial effective stress
+// on its surfaces and contracts, by about 2 S s_0 / K x L/2.
+TEST(InitialState, PaperWaterForceSignsMoveTheZeroTotalStressBody) {
+  const Motion m = run_free_body(false, "paper");
+  std::cout << "intact, the paper's water force: max |u| = " << m.max_u
+            << " m, max |p - p0| = " << m.max_dp << " Pa\n";
+  EXPECT_GT(m.max_u, 1e-5);
+  EXPECT_LT(m.max_u, 3.0 * 2.0 * 2.0e4 / 1.0e7 * 0.01);
+  // The scene check: the paper's form is small strain only.
+  std::string neo = free_body(false, "paper");
+  neo.replace(neo.find("    porosity: 0.4"), 0, "    strain: neo_hookean\n");
+  EXPECT_THROW(io::parse_scene_text(neo, "free_body.yaml"), InputError);
 }
 
 // With the pre-cut crack the model does NOT stay at rest: the cut bonds lose their

@@ -45,7 +45,10 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
 /// Strip of rows = rows_per_m * m rows of points and cols = cols_per_row * rows columns;
 /// the samples are taken while the tip is between a0 + h/2 and l - end_margin h, and the
 /// run stops there (end_margin 0: at 2 delta from the end).
-StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double end_margin = 0.0) {
+/// dim = 3: a slab of 2m + 1 layers, periodic in z (plane strain in the mean), with the
+/// pre-crack a plane through the thickness; `model` the material's model key.
+StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double end_margin = 0.0,
+                      int dim = 2, const std::string& model = "correspondence_elastic") {
   const double d = 1.0e-3;
   const int rows = rows_per_m * m, cols = cols_per_row * rows;
   const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, row = 1.01 * d;
@@ -57,18 +60,28 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
   // M Delta^2 / (2 h): (24/23)^2 = 1.089 more at m = 3.
   const double span = (rows - 1) * d;
   const double delta_c = span * std::sqrt(2.0 * kGc / (mod * h));
+  const double t = (2 * m + 1) * d;  // slab thickness (dim = 3)
+  auto pt = [&](double x, double y, double z) {
+    return dim == 2 ? point(x, y) : "[" + num(x) + ", " + num(y) + ", " + num(z) + "]";
+  };
+  const std::string crack = dim == 2
+                                ? "{polyline: [" + point(0, h / 2) + ", " + point(a0, h / 2) + "]}"
+                                : "{polygon: [" + pt(-d, h / 2, -1) + ", " + pt(a0, h / 2, -1) +
+                                      ", " + pt(a0, h / 2, 1) + ", " + pt(-d, h / 2, 1) + "]}";
   const std::string yaml =
-      "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: " + point(l, h) +
+      "ppm: 1\ndimension: " + std::to_string(dim) +
+      "\ngeometry:\n  domain: {box: {min: " + pt(0, 0, 0) + ", max: " + pt(l, h, t) +
       "}}\n  spacing: " + num(d) + "\n  horizon_ratio: " + std::to_string(m) +
-      "\n  cracks: [{polyline: [" + point(0, h / 2) + ", " + point(a0, h / 2) +
-      "]}]\n  sets:\n    bottom: {box: {min: [-1, -1], max: " + point(1, row) +
-      "}}\n    top: {box: {min: " + point(-1, h - row) +
-      ", max: [1, 1]}}\nmaterials:\n  rock:\n    bulk_modulus: " + num(kBulk) +
+      (dim == 3 ? "\n  periodic: [z]" : "") + "\n  cracks: [" + crack +
+      "]\n  sets:\n    bottom: {box: {min: " + pt(-1, -1, -1) + ", max: " + pt(1, row, 1) +
+      "}}\n    top: {box: {min: " + pt(-1, h - row, -1) + ", max: " + pt(1, 1, 1) +
+      "}}\nmaterials:\n  rock:\n    model: " + model + "\n    bulk_modulus: " + num(kBulk) +
       "\n    shear_modulus: " + num(kShear) + "\n    fracture: {energy_release_rate: " + num(kGc) +
       ", calibrate_on_lattice: true}\nphysics: {fluid: none, inertia: false}\n" +
       "boundary_conditions:\n  - {set: bottom, displacement: {x: 0, y: \"" + num(-delta_c / 2) +
-      "*t\"}}\n  - {set: top, displacement: {x: 0, y: \"" + num(delta_c / 2) +
-      "*t\"}}\ntime: {end: 10, step: 1}\nsolver: {newton: {rtol: 1.0e-10}}\n";
+      "*t\"" + (dim == 3 ? ", z: 0" : "") + "}}\n  - {set: top, displacement: {x: 0, y: \"" +
+      num(delta_c / 2) + "*t\"" + (dim == 3 ? ", z: 0" : "") +
+      "}}\ntime: {end: 10, step: 1}\nsolver: {newton: {rtol: 1.0e-10}}\n";
   const auto t0 = std::chrono::steady_clock::now();
   SceneRun run(yaml, "strip.yaml");
   auto& sim = *run;
@@ -112,8 +125,9 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
   StripResult res;
   res.samples = static_cast<int>(xs.size());
   if (xs.size() >= 3) {
-    res.d_per_length = slope(xs, ds);
-    res.bonds_per_length = slope(xs, ws);
+    const double width = dim == 3 ? t : 1.0;  // per unit crack area
+    res.d_per_length = slope(xs, ds) / width;
+    res.bonds_per_length = slope(xs, ws) / width;
     res.drive = drive / static_cast<double>(xs.size());
   }
   res.points = pts.size();
@@ -167,6 +181,18 @@ TEST(FractureEnergy, SteadyCrackGrowthM4) {
 
 TEST(FractureEnergy, SteadyCrackGrowthM5) {
   check_strip(5, 0.15);
+}
+
+// 3D, the ordinary model: a periodic slab of 2m + 1 layers (benchmark-sized: run by hand
+// with --gtest_also_run_disabled_tests).
+TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
+  for (const int m : {2, 3}) {
+    const auto r = run_strip(m, 6, 3, 1.0, 3, "ordinary_elastic");
+    std::cout << "3D ordinary strip m = " << m << ": " << r.points << " points, " << r.samples
+              << " samples, D / (G_c da) = " << r.d_per_length / kGc
+              << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
+              << ", running load G / G_c = " << r.drive << " (" << r.seconds << " s)\n";
+  }
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <numbers>
 
 #include "linalg/linear_solver.hpp"
 #include "physics/mechanics.hpp"
@@ -19,7 +20,7 @@ constexpr double kBulk = 1.0e9, kShear = 0.6e9;
 // ------------------------------------------------------------------ similarity
 /// A 2D plate L x L (L = 0.04 lambda, d = 0.001 lambda, m = 3) with an edge pre-crack to
 /// mid-width, pulled apart by its top row (quasi-static, no gravity), G_c = 1 lambda J/m^2.
-std::string similarity_scene(double s) {
+std::string similarity_scene(double s, const std::string& stabilization = "") {
   const double w = 0.03 * s, d = 0.001 * s, row = 1.01 * d;
   return "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: " + point(w, w) +
          "}}\n  spacing: " + num(d) + "\n  horizon_ratio: 3\n  cracks: [{polyline: [" +
@@ -28,8 +29,11 @@ std::string similarity_scene(double s) {
          "}}\n    top: {box: {min: " + point(-w, w - row) + ", max: " + point(2 * w, 2 * w) +
          "}}\nmaterials:\n  rock:\n    bulk_modulus: " + num(kBulk) +
          "\n    shear_modulus: " + num(kShear) +
+         (stabilization.empty() ? "" : "\n    stabilization: " + stabilization) +
          "\n    fracture: {energy_release_rate: " + num(1.0 * s) +
-         "}\nphysics: {fluid: none, inertia: false}\nboundary_conditions:\n"
+         "}\nphysics: {fluid: none, inertia: false" +
+         (stabilization.empty() ? "" : ", stabilization: paper") +
+         "}\nboundary_conditions:\n"
          "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
          "  - {set: top, displacement: {x: 0, y: \"" +
          num(2.0e-6 * s) +
@@ -77,6 +81,38 @@ TEST(Similarity, DimensionlessResultsIndependentOfLengthScale) {
     std::cout << "similarity lambda = " << s << ": max |u/L - u0/L0| = " << du
               << ", max |damage - damage0| = " << dd << "\n";
   }
+}
+
+// physics.stabilization: paper — (7) as printed, G C / omega0 with C = 18 K / (pi delta^4):
+// G carries units (m^2). With G = 2 pi kappa delta^2 / (3 K) it is the dimensionless form's
+// G_s = 1 at lambda = 1 (the same run, to round-off); the same G at lambda = 4 acts as G_s =
+// 1/16, and the dimensionless results change.
+TEST(Similarity, PaperStabilizationCarriesUnits) {
+  const double l0 = 0.03, delta = 0.003, kappa = kBulk + kShear / 3.0;
+  const double g_paper = 2.0 * std::numbers::pi * kappa * delta * delta / (3.0 * kBulk);
+  SceneRun base(similarity_scene(1.0), "similarity1.yaml");
+  base->run({});
+  SceneRun paper(similarity_scene(1.0, num(g_paper)), "similarity_paper1.yaml");
+  EXPECT_EQ(paper.scene.physics.stabilization, material::StabilizationForm::paper);
+  paper->run({});
+  const auto u0 = base->displacement();
+  double umax = 0.0;
+  for (double v : u0) umax = std::max(umax, std::abs(v / l0));
+  auto difference = [&](SceneRun& r, double l) {
+    const auto u = r->displacement();
+    double du = 0.0;
+    for (std::size_t i = 0; i < u.size(); ++i) du = std::max(du, std::abs(u[i] / l - u0[i] / l0));
+    return du / umax;
+  };
+  EXPECT_LE(difference(paper, l0), 1e-10);
+  EXPECT_EQ(paper->broken_bond_count(), base->broken_bond_count());
+  SceneRun paper4(similarity_scene(4.0, num(g_paper)), "similarity_paper4.yaml");
+  paper4->run({});
+  const double d4 = difference(paper4, 4.0 * l0);
+  std::cout << "paper stabilization at lambda = 4: max |u/L - u0/L0| / max |u0/L0| = " << d4
+            << ", broken bonds " << paper4->broken_bond_count() << " against "
+            << base->broken_bond_count() << "\n";
+  EXPECT_GT(d4, 1e-4);
 }
 
 // ------------------------------------------------------------------ energy audit
