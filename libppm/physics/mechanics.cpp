@@ -241,13 +241,20 @@ struct Mechanics::Impl {
   std::vector<double> hw_raw;  ///< [n*dim] sum over all bonds of omega V_j xi
 
   // Bond state (update_bonds).
-  std::vector<std::uint8_t> broken;    ///< [nb]
-  std::vector<double> wk;              ///< [nb*dim] rho omega K^-1 xi (0 at degenerate points)
-  std::vector<double> kinv;            ///< [n*dim*dim] (0 at degenerate points)
-  std::vector<double> kinv_w;          ///< [n*dim*dim] shape-tensor inverse of the water force
-  std::vector<double> h;               ///< [n*dim] sum_j V_j wk_b (= -g_ii)
-  std::vector<double> hw;              ///< [n*dim] kinv_w sum_j omega V_j xi (all bonds)
-  std::vector<double> z;               ///< [n*dim] sum_j rho omega V_j xi
+  std::vector<std::uint8_t> broken;  ///< [nb]
+  std::vector<double> wk;            ///< [nb*dim] rho omega K^-1 xi (0 at degenerate points)
+  std::vector<double> kinv;          ///< [n*dim*dim] (0 at degenerate points)
+  std::vector<double> kinv_w;        ///< [n*dim*dim] shape-tensor inverse of the water force
+  std::vector<double> h;             ///< [n*dim] sum_j V_j wk_b (= -g_ii)
+  std::vector<double> hw;            ///< [n*dim] kinv_w sum_j omega V_j xi (all bonds)
+  std::vector<double> z;             ///< [n*dim] sum_j rho omega V_j xi
+  std::vector<double> zb;            ///< [n*dim] sum over broken bonds of omega V_j xi
+  /// Every point a correspondence point with a regular shape tensor (Kind::small or
+  /// neo_hookean): the residual may take the fused path (force_fused).
+  bool all_correspondence = false;
+  bool all_ordinary = false;  ///< every point Kind::ordinary (force_fused_ordinary)
+  /// omega of every bond equals its reverse's (the fused residuals then skip the gather).
+  bool omega_symmetric = false;
   std::vector<double> wsum;            ///< [n] sum_j rho omega V_j
   std::vector<double> mv;              ///< [n] m_v = sum_j rho omega |xi|^2 V_j (20)
   std::vector<double> stab;            ///< [n] s_i
@@ -284,6 +291,11 @@ struct Mechanics::Impl {
   mutable std::vector<double> dsp;            ///< [n] d(S p)/d eps_v (undrained coupling)
   /// paper_water_force: the negated fracture loads and slopes (fsp, fdq point here).
   mutable std::vector<double> fsp_neg, fdq_neg;
+  /// force_fused's per-point matrices: C = P K^-1 + s (1 - F) - (S p) W K^-1 (an intact
+  /// bond's total state per unit omega is C xi + s eta) and B = -(S p) W K^-1 (a broken one).
+  mutable std::vector<double> cmat, bmat;
+  /// force_fused_ordinary's per-point coefficients: t = rho omega (oa e + oc |xi|).
+  mutable std::vector<double> oa, oc;
   mutable std::vector<double> wpoint;           ///< [n] energy density
   mutable bool has_dsp = false;                 ///< the last water load carried a slope
   mutable const std::uint8_t* fbond = nullptr;  ///< WaterLoad::fracture_bond (null: none)
@@ -329,6 +341,10 @@ struct Mechanics::Impl {
   void bond_state(Index k, Index b, const double* eta, double* teff, double* tw) const;
   template <int D>
   void force(const double* u, double* f) const;
+  template <int D>
+  void force_fused(const double* u, double* f) const;
+  template <int D>
+  void force_fused_ordinary(const double* u, double* f) const;
   template <int D>
   void pair_forces(const double* u, bool total, double* out) const;
   template <int D>
@@ -389,6 +405,25 @@ struct Mechanics::Impl {
     return !water_on(k, b)       ? 0.0
            : (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k]
                                  : sp[k];
+  }
+
+  /// n = Y/|Y| (xi/|xi| at |Y| = 0), |Y| and e = |Y| - |xi| of bond b into bn, by, be.
+  template <int D>
+  void ordinary_kinematics(Index b, const double* ui, const double* uj) const {
+    const double* x = xi.data() + b * D;
+    double eta[D], yv[D];
+    for (int c = 0; c < D; ++c) {
+      eta[c] = uj[c] - ui[c];
+      yv[c] = x[c] + eta[c];
+    }
+    const double y = std::sqrt(dot<D>(yv, yv));
+    // e = |Y| - |xi| without cancellation.
+    const double e = (2.0 * dot<D>(x, eta) + dot<D>(eta, eta)) / (y + len[b]);
+    double* nv = bn.data() + b * D;
+    const double inv = 1.0 / (y > 0.0 ? y : len[b]);  // one division per bond
+    for (int c = 0; c < D; ++c) nv[c] = (y > 0.0 ? yv[c] : x[c]) * inv;
+    by[b] = y;
+    be[b] = e;
   }
 
   double ordinary_t(Index k, Index b, double e) const {
@@ -500,6 +535,9 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
     m0[i] = mm0;
     for (int a = 0; a < dim; ++a) hw_raw[i * dim + a] = hr[a];
   }
+  omega_symmetric = true;  // one influence function for every point (one material, say)
+  for (Index b = 0; b < nb && omega_symmetric; ++b)
+    omega_symmetric = omega[b] == omega[fam.reverse[b]];
 
   const Index d2 = static_cast<Index>(dim) * dim;
   wk.assign(nb * dim, 0.0);
@@ -508,6 +546,7 @@ Mechanics::Impl::Impl(const discretization::Points& p, const discretization::Fam
   h.assign(n * dim, 0.0);
   hw.assign(n * dim, 0.0);
   z.assign(n * dim, 0.0);
+  zb.assign(n * dim, 0.0);
   wsum.assign(n, 0.0);
   mv.assign(n, 0.0);
   stab.assign(n, 0.0);
@@ -543,8 +582,13 @@ void Mechanics::Impl::update_point(Index i) {
   double zz[D] = {};
   double ws = 0.0, mvv = 0.0;
   int unbroken = 0;
+  double zbb[D] = {};
   for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-    if (broken[b]) continue;
+    if (broken[b]) {
+      const double wv = omega[b] * vol[fam.neighbors[b]];
+      for (int a = 0; a < D; ++a) zbb[a] += wv * xi[b * D + a];
+      continue;
+    }
     const Index j = fam.neighbors[b];
     const double* x = xi.data() + b * D;
     const double wv = omega[b] * vol[j];
@@ -598,6 +642,7 @@ void Mechanics::Impl::update_point(Index i) {
   for (int a = 0; a < D; ++a) {
     h[i * D + a] = hh[a];
     z[i * D + a] = zz[a];
+    zb[i * D + a] = zbb[a];
   }
   matvec<D>(kw, hw_raw.data() + i * D, hw.data() + i * D);
   wsum[i] = ws;
@@ -630,10 +675,15 @@ void Mechanics::Impl::update_all() {
   degenerate.points.clear();
   any_hanging = false;
   linear_tangent = true;
+  all_correspondence = true;
+  all_ordinary = true;
   for (Index i = 0; i < n; ++i) {
+    all_ordinary = all_ordinary && kind[i] == Kind::ordinary;
     if (!shape_ok[i]) degenerate.points.push_back(i);
     any_hanging = any_hanging || hanging[i];
     linear_tangent = linear_tangent && (kind[i] == Kind::small || kind[i] == Kind::spring);
+    all_correspondence =
+        all_correspondence && (kind[i] == Kind::small || kind[i] == Kind::neo_hookean);
   }
   if (opt.paper_water_force) {
     paper_water_sums();
@@ -828,20 +878,9 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
         double zo[D] = {};
         for (Index b = fam.begin(i); b < fam.end(i); ++b) {
           const Index j = fam.neighbors[b];
-          const double* x = xi.data() + b * D;
-          const double* uj = u + j * D;
-          double eta[D], yv[D];
-          for (int c = 0; c < D; ++c) {
-            eta[c] = uj[c] - ui[c];
-            yv[c] = x[c] + eta[c];
-          }
-          const double y = std::sqrt(dot<D>(yv, yv));
-          // e = |Y| - |xi| without cancellation.
-          const double e = (2.0 * dot<D>(x, eta) + dot<D>(eta, eta)) / (y + len[b]);
-          double* nv = bn.data() + b * D;
-          for (int c = 0; c < D; ++c) nv[c] = y > 0.0 ? yv[c] / y : x[c] / len[b];
-          by[b] = y;
-          be[b] = e;
+          ordinary_kinematics<D>(b, ui, u + j * D);
+          const double* nv = bn.data() + b * D;
+          const double e = be[b];
           if (broken[b]) continue;
           const double wv = omega[b] * vol[j];
           th += wv * len[b] * e;
@@ -933,6 +972,18 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
 // Pass 2: f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>).
 template <int D>
 void Mechanics::Impl::force(const double* u, double* f) const {
+  // The fused path covers the common case: correspondence points everywhere, one load per
+  // point (no fracture-flagged bonds), no hanging points, the consistent water force.
+  if (!fbond && !any_hanging && !opt.paper_water_force) {
+    if (all_correspondence) {
+      force_fused<D>(u, f);
+      return;
+    }
+    if (all_ordinary) {
+      force_fused_ordinary<D>(u, f);
+      return;
+    }
+  }
   const double* vol = pts.volume.data();
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (Index i = 0; i < n; ++i) {
@@ -951,6 +1002,128 @@ void Mechanics::Impl::force(const double* u, double* f) const {
       bond_state<D>(j, r, meta, re, rw);
       const double vj = vol[j];
       for (int c = 0; c < D; ++c) acc[c] += vj * ((te[c] - tw[c]) - (re[c] - rw[c]));
+    }
+    for (int c = 0; c < D; ++c) f[i * D + c] = -vol[i] * acc[c];
+  }
+}
+
+// The residual of force() with the pair's two force states folded into per-point matrices
+// (cmat, bmat): for the pair b = (i -> j), r = (j -> i), x = xi_b = -xi_r, eta = u_j - u_i,
+//   T_i<b> - T_j<r> = omega_b M_i x + omega_r M_j x + rho (omega_b s_i + omega_r s_j) eta,
+// M = C on intact bonds (rho = 1) and B on broken ones, so that
+//   f_int,i = -V_i [C_i z_i + B_i zb_i + sum_b V_j (omega_r M_j x + rho (omega_b s_i +
+//             omega_r s_j) eta)]
+// (z, zb: the intact and broken sums of omega V_j xi). One D x D mat-vec per bond instead
+// of six; the same numbers as bond_state's to round-off (a different summation order).
+template <int D>
+void Mechanics::Impl::force_fused(const double* u, double* f) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  cmat.resize(static_cast<std::size_t>(n) * D2);
+  bmat.resize(static_cast<std::size_t>(n) * D2);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index k = 0; k < n; ++k) {
+    const double* ki = kinv.data() + k * D2;
+    const double* pk = pm.data() + k * D2;
+    const double* fk = fm.data() + k * D2;
+    const double* wk3 = wt.data() + k * D2;
+    const double s = stab[k], q = sp[k];
+    double* c = cmat.data() + k * D2;
+    double* bq = bmat.data() + k * D2;
+    for (int a = 0; a < D; ++a)
+      for (int e = 0; e < D; ++e) {
+        double pa = 0.0, wa = 0.0;
+        for (int g = 0; g < D; ++g) {
+          pa += pk[a * D + g] * ki[g * D + e];
+          wa += wk3[a * D + g] * ki[g * D + e];
+        }
+        bq[a * D + e] = -q * wa;
+        c[a * D + e] = pa + s * ((a == e ? 1.0 : 0.0) - fk[a * D + e]) - q * wa;
+      }
+  }
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double acc[D];
+    {
+      double own[D];
+      matvec<D>(cmat.data() + i * D2, z.data() + i * D, acc);
+      matvec<D>(bmat.data() + i * D2, zb.data() + i * D, own);
+      for (int c = 0; c < D; ++c) acc[c] += own[c];
+    }
+    const double* ui = u + i * D;
+    const double si = stab[i];
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      const double vj = vol[j];
+      const double wr = omega_symmetric ? omega[b] : omega[fam.reverse[b]];
+      const double* x = xi.data() + b * D;
+      double mx[D];
+      if (broken[b]) {
+        matvec<D>(bmat.data() + j * D2, x, mx);
+        for (int c = 0; c < D; ++c) acc[c] += vj * wr * mx[c];
+      } else {
+        matvec<D>(cmat.data() + j * D2, x, mx);
+        const double* uj = u + j * D;
+        const double se = omega[b] * si + wr * stab[j];
+        for (int c = 0; c < D; ++c) acc[c] += vj * (wr * mx[c] + se * (uj[c] - ui[c]));
+      }
+    }
+    for (int c = 0; c < D; ++c) f[i * D + c] = -vol[i] * acc[c];
+  }
+}
+
+// The ordinary (LPS) residual with the pair's two states folded (all points ordinary): for
+// the pair b = (i -> j), r = (j -> i), Y_r = -Y_b, so with pass 1's n = Y/|Y| and e
+//   Tbar_i<b> - Tbar_j<r> = rho (omega_b t'_i + omega_r t'_j) n_b,  t'_k = oa_k e + oc_k |xi|
+// (ordinary_t: oa = alpha, oc = kappa' theta + p0 dim / m_v), and the water part (the
+// isotropic-fallback kernel K_w^-1 of bond_state) gives
+//   f_int,i = -V_i [sum_b V_j rho (omega_b t'_i + omega_r t'_j) n_b
+//             - (S p)_i K_w,i^-1 hw_raw_i - sum_b V_j omega_r (S p)_j K_w,j^-1 xi_b].
+template <int D>
+void Mechanics::Impl::force_fused_ordinary(const double* u, double* f) const {
+  constexpr int D2 = D * D;
+  const double* vol = pts.volume.data();
+  oa.resize(n);
+  oc.resize(n);
+  bool wet = false;
+  for (Index k = 0; k < n; ++k) {
+    const MaterialConstants& m = mats[mat_of[k]];
+    const double mvk = mv[k];
+    wet = wet || sp[k] != 0.0;
+    if (!(mvk > 0.0)) {
+      oa[k] = oc[k] = 0.0;
+      continue;
+    }
+    const double alpha = m.beta * m.mu / mvk;
+    const double kp = dim * m.k_dim / mvk - alpha / dim;
+    oa[k] = alpha;
+    oc[k] = kp * theta[k] + m.p0 * dim / mvk;
+  }
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double acc[D] = {};
+    const double ai = oa[i], ci = oc[i];
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const Index j = fam.neighbors[b];
+      const double wr = omega_symmetric ? omega[b] : omega[fam.reverse[b]];
+      const double vj = vol[j];
+      if (!broken[b]) {
+        const double e = be[b], l = len[b];
+        const double t = omega[b] * (ai * e + ci * l) + wr * (oa[j] * e + oc[j] * l);
+        const double* nv = bn.data() + b * D;
+        for (int c = 0; c < D; ++c) acc[c] += vj * t * nv[c];
+      }
+      if (wet && sp[j] != 0.0) {
+        double a[D];
+        matvec<D>(kinv_w.data() + j * D2, xi.data() + b * D, a);
+        const double w = vj * wr * sp[j];
+        for (int c = 0; c < D; ++c) acc[c] -= w * a[c];
+      }
+    }
+    if (sp[i] != 0.0) {
+      double a[D];
+      matvec<D>(kinv_w.data() + i * D2, hw_raw.data() + i * D, a);
+      for (int c = 0; c < D; ++c) acc[c] -= sp[i] * a[c];
     }
     for (int c = 0; c < D; ++c) f[i * D + c] = -vol[i] * acc[c];
   }

@@ -59,7 +59,9 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
     return false;
   }();
   const double per_bond = 8 + 8 + 2 + 8 + (fracture ? 8 + 16.0 * dim : 0.0);
-  e.family_bytes = n * family * per_bond + n * (8.0 * 3 * dim + 64);
+  // Per point: coordinates and state (3 dim doubles + 64 B) and the fused residual's two
+  // dim x dim matrices (physics::Mechanics, force_fused).
+  e.family_bytes = n * family * per_bond + n * (8.0 * 3 * dim + 64 + 16.0 * dim * dim);
   if (!scene.physics.rigid_skeleton) {
     // Tangent: every point within 2 delta (the correspondence stencil), dim^2 entries
     // per block, 8 bytes value + 8 bytes column index, held three times (the operator's

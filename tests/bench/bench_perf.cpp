@@ -157,29 +157,27 @@ std::vector<double> smooth_field(const Lattice& l) {
   return u;
 }
 
-/// Operation counts of the dry small-strain correspondence residual per bond (one bond
-/// i -> j of f_int, mechanics.cpp): pass 1 (F_i) eta and the D x D update, pass 2 two
-/// force states (K^-1 xi, P a, F xi: three D x D mat-vecs, the stabilized state) and the
-/// accumulation. Bytes: the per-bond arrays streamed from memory (neighbors twice,
-/// reverse, xi of both directions, wk, omega twice, broken three times); the per-point
-/// arrays (u, F, P, K^-1) are reused from cache across a point's ~100 bonds.
+/// Operation counts per bond (one bond i -> j of f_int) of the fused residuals of
+/// mechanics.cpp (force_fused, force_fused_ordinary; dry). Correspondence: pass 1 (F_i)
+/// eta and the D x D update; pass 2 one D x D mat-vec C_j xi and the stabilized eta term.
+/// Ordinary: pass 1 eta, Y, |Y| (sqrt counted 1), e (one division), n (one division),
+/// theta and z sums; pass 2 the folded pair scalar t and t n. Bytes: the per-bond arrays
+/// streamed from memory (neighbors twice, xi, wk or len/omega, broken twice, and for the
+/// ordinary model n, |Y|, e written in pass 1 and n, e re-read in pass 2); the per-point
+/// arrays (u, F, P, C, K^-1) are reused from cache across a point's ~100 bonds.
 json kernel_counts(int dim, bool ordinary) {
   const int d = dim;
   double flops, bytes;
   if (!ordinary) {
     const double pass1 = 2 * d + 2 * d * d;
-    const double state = 3 * d * (2 * d - 1) + 5 * d + 2;
-    flops = pass1 + 2 * state + 7 * d;
-    bytes = 8 * 2 + 8 + 8 * d * 2 + 8 * d + 8 * 2 + 3;
+    const double pass2 = 2 * d * d + 4 * d + 3;
+    flops = pass1 + pass2;
+    bytes = (8 + 8 * d + 1) + (8 + 8 * d + 8 + 1);
   } else {
-    // pass 1: eta, Y, |Y| (sqrt counted 1), e, n, theta and z sums; pass 2: two states
-    // (eta, Y, |Y|, e, t = 3 terms, T = t n) and the accumulation.
-    const double pass1 = 2 * d + 2 * d + 1 + (4 * d + 3) + 2 * d + 3 + 2 * d;
-    const double state = 2 * d + 2 * d + 1 + (4 * d + 3) + 8 + 2 * d;
-    flops = pass1 + 2 * state + 7 * d;
-    // neighbors x2, reverse, xi x2 (+ xi read in pass 1), len x3, omega x3, broken x3,
-    // written and re-read n (bn) and by, be.
-    bytes = 8 * 2 + 8 + 8 * d * 3 + 8 * 3 + 8 * 3 + 3 + 8 * d * 2 + 8 * 2 * 2;
+    const double pass1 = 2 * d + 2 * d + 1 + (4 * d + 3) + (d + 1) + 3 + 2 * d;
+    const double pass2 = 8 + 2 * d;
+    flops = pass1 + pass2;
+    bytes = (8 + 8 * d + 8 + 8 + 1 + 8 * d + 16) + (8 + 8 + 1 + 8 + 8 + 8 * d);
   }
   return {{"flops_per_bond", flops}, {"bytes_per_bond", bytes}};
 }

@@ -639,11 +639,18 @@ TEST(FractureWaterForce, MechanicsKernel) {
   const auto sp = random_vector(np, -3e4, -1e4, 31);
   const auto u = random_vector(nd, -1e-4 * d, 1e-4 * d, 37);
   std::vector<double> f0(nd), f1(nd), f2(nd);
-  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f0);
+  // Without flags the residual takes the fused path (one load per point; mechanics.cpp
+  // force_fused): the per-bond path's numbers to round-off.
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f1);
   const std::vector<std::uint8_t> none(s.family.num_bonds(), 0);
   const std::vector<double> other = random_vector(np, -5e3, 0.0, 41);
-  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, none, other}, f1);
-  EXPECT_EQ(f0, f1);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, none, other}, f0);
+  double fused = 0.0, fmax = 0.0;
+  for (Index q = 0; q < nd; ++q) {
+    fused = std::max(fused, std::abs(f1[q] - f0[q]));
+    fmax = std::max(fmax, std::abs(f0[q]));
+  }
+  EXPECT_LT(fused, 1e-12 * fmax);
   mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), sp}, f1);
   EXPECT_EQ(f0, f1);
   mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), other}, f2);
@@ -917,6 +924,60 @@ TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
 TEST(UndrainedFracture, NeoHookeanMechanicsTangentMatchesCentralDifferences) {
   for (const int dim : {2, 3})
     for (const bool crossing : {false, true}) check_fracture_load_tangent(dim, crossing, true);
+}
+
+// The fused residual (mechanics.cpp force_fused, taken with one load per point, no hanging
+// point, the consistent water force; force_fused_ordinary for the ordinary model) against
+// the bond-state path (forced by an all-zero fracture flag array): small strain,
+// neo-Hookean and ordinary, 2D and 3D, dry and wet, a pre-cut crack and 10 % random broken
+// bonds.
+TEST(FusedResidual, MatchesTheBondStatePath) {
+  const double d = 0.01;
+  for (const int dim : {2, 3})
+    for (const int model : {0, 1, 2}) {
+      const bool neo = model == 1;
+      Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+      if (dim == 2) {
+        cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
+      } else {
+        cut_plane(s, 2.5 * d, 1.0);
+      }
+      const Index np = s.points.size(), nd = np * dim, nb = s.family.num_bonds();
+      ppm::material::CorrespondenceElastic ce;
+      ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
+      ce.influence = Influence::linear;
+      if (neo) ce.strain = ppm::material::StrainMeasure::neo_hookean;
+      ppm::material::MechanicalModel mm = ce;
+      if (model == 2) mm = ppm::material::OrdinaryElastic{ce.moduli, Influence::linear};
+      ppm::physics::MechanicsOptions mo;
+      mo.horizon = s.delta;
+      mo.family = s.family_options;
+      std::array<double, 9> sigma0{};  // an initial effective stress (p0 of the ordinary law)
+      for (int a = 0; a < dim; ++a) sigma0[a * dim + a] = -5.0e3 * (a + 1);
+      ppm::physics::Mechanics mech(s.points, s.family, {{mm, sigma0}},
+                                   std::vector<std::int32_t>(np, 0), mo);
+      std::vector<std::uint8_t> broken = s.family.precut;
+      std::mt19937 gen(5);
+      for (Index b = 0; b < nb; ++b)
+        if (gen() % 10 == 0) broken[b] = broken[s.family.reverse[b]] = 1;
+      ASSERT_TRUE(mech.update_bonds(broken).points.empty());
+      const auto sp = random_vector(np, -3e4, -1e4, 31);
+      const auto u = random_vector(nd, -1e-3 * d, 1e-3 * d, 37);
+      const std::vector<std::uint8_t> none(nb, 0);
+      for (const bool wet : {false, true}) {
+        std::vector<double> fused(nd), generic(nd);
+        const auto load = wet ? std::span<const double>(sp) : std::span<const double>();
+        mech.internal_force(u, ppm::physics::WaterLoad{load, {}}, fused);
+        mech.internal_force(u, ppm::physics::WaterLoad{load, {}, none, sp}, generic);
+        double diff = 0.0, fmax = 0.0;
+        for (Index q = 0; q < nd; ++q) {
+          diff = std::max(diff, std::abs(fused[q] - generic[q]));
+          fmax = std::max(fmax, std::abs(generic[q]));
+        }
+        EXPECT_GT(fmax, 0.0);
+        EXPECT_LT(diff, 1e-12 * fmax) << "dim " << dim << " model " << model << " wet " << wet;
+      }
+    }
 }
 
 // The paper's water force (MechanicsOptions::paper_water_force, physics.water_force: paper):
