@@ -231,7 +231,12 @@ json tangent(int dim, int n, int threads) {
   auto t0 = Clock::now();
   ppm::linalg::CsrMatrix k = mech->tangent_pattern();
   const double pattern_s = seconds_since(t0);
-  const double assemble_s = time_min([&] { mech->tangent(u, {}, k); }, 5);
+  // A (zero) undrained slope makes every call a full assembly: without it a dry small-strain
+  // tangent is copied from the operator's cache after the first call (physics::Mechanics).
+  const std::vector<double> zero(l->model.points.size(), 0.0);
+  const ppm::physics::WaterLoad full{zero, zero};
+  const double assemble_s = time_min([&] { mech->tangent(u, full, k); }, 5);
+  const double cached_s = time_min([&] { mech->tangent(u, {}, k); }, 5);
   // Clamp the x = 0 face so that K is SPD.
   const int d = dim;
   std::vector<std::uint8_t> fixed(k.rows, 0);
@@ -256,6 +261,7 @@ json tangent(int dim, int n, int threads) {
           {"nnz", k.nnz()},
           {"pattern_s", pattern_s},
           {"assemble_s", assemble_s},
+          {"cached_s", cached_s},
           {"analyze_s", st.analyze_seconds},
           {"factorize_s", st.factorize_seconds},
           {"solve_s", solve_s}};

@@ -91,12 +91,14 @@ def main(raw_path, out_path):
     s["tangent"] = tan
     if tan:
         lines.append("\ntangent (2 delta stencil, m = 3) and CHOLMOD")
-        lines.append("%3s %8s %3s %10s %9s %9s %9s %9s" % (
-            "dim", "points", "thr", "nnz", "assem s", "analyz s", "factor s", "solve s"))
+        lines.append("%3s %8s %3s %10s %9s %9s %9s %9s %9s" % (
+            "dim", "points", "thr", "nnz", "assem s", "cached s", "analyz s", "factor s",
+            "solve s"))
         for t in tan:
-            lines.append("%3d %8d %3d %10d %9.3f %9.3f %9.3f %9.4f" % (
-                t["dim"], t["points"], t["threads"], t["nnz"], t["assemble_s"], t["analyze_s"],
-                t["factorize_s"], t["solve_s"]))
+            lines.append("%3d %8d %3d %10d %9.3f %9.3f %9.3f %9.3f %9.4f" % (
+                t["dim"], t["points"], t["threads"], t["nnz"], t["assemble_s"],
+                t.get("cached_s", float("nan")), t["analyze_s"], t["factorize_s"],
+                t["solve_s"]))
 
     st = ok("step")
     s["step"] = st

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <string>
 
+#include <sys/wait.h>
 #include <nlohmann/json.hpp>
 
 namespace {
@@ -148,6 +149,40 @@ TEST(Study, TerzaghiFixedStressConvergesInTheTimeStep) {
   std::ifstream svg(out / "study.svg");
   const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("<polyline"), std::string::npos);
+}
+
+// ppm-study summary's end_time is the time the run reached (the history's last row), not the
+// last output step: a neo-Hookean plate whose load starts at t = 3 s under a one-iteration
+// Newton with no cut-backs fails at t = 4 s; with output every 10 steps only t = 0 is stored.
+TEST(Study, SummaryEndTimeIsTheTimeTheRunReached) {
+  const fs::path out = scratch("summary-end-time");
+  {
+    std::ofstream y(out / "fail.yaml");
+    y << "ppm: 1\ndimension: 2\ngeometry:\n  domain: {box: {min: [0, 0], max: [0.01, 0.01]}}\n"
+         "  spacing: 0.001\n  horizon_ratio: 3\n  sets:\n"
+         "    bottom: {box: {min: [-1, -1], max: [1, 0.00101]}}\n"
+         "    top: {box: {min: [-1, 0.00899], max: [1, 1]}}\n"
+         "materials:\n  rock: {bulk_modulus: 1.0e9, shear_modulus: 0.6e9, strain: neo_hookean}\n"
+         "physics: {fluid: none, inertia: false}\nboundary_conditions:\n"
+         "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+         "  - {set: top, displacement: {x: 0, y: \"1.0e-4*max(0, t - 3)\"}}\n"
+         "time: {end: 10, step: 1, max_cutbacks: 0}\nsolver: {newton: {max_iterations: 1}}\n"
+         "output: {every: 10}\n";
+  }
+  const std::string tools = PPM_TOOLS_DIR;
+  const std::string solve = tools + "/ppm-solve " + (out / "fail.yaml").string() + " -o " +
+                            (out / "results.h5").string() + " > " + (out / "solve.log").string() +
+                            " 2>&1";
+  const int rc = std::system(solve.c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  ASSERT_EQ(WEXITSTATUS(rc), 1) << "the run must fail (numerical failure); see "
+                                << (out / "solve.log");
+  const std::string summary = tools + "/ppm-study summary " + (out / "results.h5").string() +
+                              " -o " + (out / "summary.json").string();
+  ASSERT_EQ(std::system(summary.c_str()), 0) << summary;
+  const auto j = read_json(out / "summary.json");
+  EXPECT_EQ(j["steps"].get<long>(), 3);
+  EXPECT_DOUBLE_EQ(j["end_time"].get<double>(), 3.0);
 }
 
 }  // namespace

@@ -60,10 +60,13 @@ RunStats read_stats(const std::string& results, const std::string& set, int comp
     for (double v : *c) s.water_balance = std::max(s.water_balance, std::abs(v));
   if (const auto* c = column(h, "dissipated_energy_total"); c && !c->empty())
     s.dissipated_energy = c->back();
+  // The time the run reached: the history's last row (every accepted step), not the last
+  // output step (a run that failed between outputs reached further).
+  if (const auto* c = column(h, "time"); c && !c->empty()) s.end_time = c->back();
   const auto steps = r.steps();
   if (!steps.empty()) {
     const auto last = r.read_step(steps.back());
-    s.end_time = last.time;
+    s.end_time = std::max(s.end_time, last.time);
     if (auto it = last.fields.find("fracture_pressure"); it != last.fields.end()) {
       s.fracture_points = 0;
       for (double v : it->second.values) {

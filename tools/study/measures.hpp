@@ -16,7 +16,7 @@ struct RunStats {
   double broken_bonds = 0.0;   ///< at the last step
   double water_balance = 0.0;  ///< max |water_mass_balance_error| over the run
   double peak_load = std::numeric_limits<double>::quiet_NaN();  ///< max |reaction| [N/m in 2D]
-  double end_time = 0.0;           ///< time of the last output step [s]
+  double end_time = 0.0;           ///< time the run reached (history's last row) [s]
   double dissipated_energy = 0.0;  ///< dissipated_energy_total at the last step [J/m in 2D]
   /// Fracture flow at the last output step (-1 / NaN when `fracture_pressure` or
   /// `aperture` is not stored): number of fracture points (finite fracture pressures),
