@@ -1061,16 +1061,9 @@ struct ParallelSimulation::Impl {
   /// (map_x) and the water balance adds the fracture water of the owned unknowns.
   bool flow_stage_coupled(double dt, double t1, std::string* why) {
     const double b3 = scene.time.beta3;
-    for (Index i = 0; i < nl; ++i) {
-      deps_flow[i] = deps[i];
-      if (vddot.empty()) {
-        vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
-      } else {  // physics.volume_rate: paper, the Newmark rule (64), (65)
-        const double b1 = scene.time.beta1, b2 = scene.time.beta2;
-        vdot_new[i] = physics::newmark_rate(deps_flow[i], dt, b1, b2, vdot[i], vddot[i]);
-        vddot_new[i] = physics::newmark_acceleration(deps_flow[i], dt, b1, vdot[i], vddot[i]);
-      }
-    }
+    for (Index i = 0; i < nl; ++i) deps_flow[i] = deps[i];
+    physics::volume_rates(deps_flow, dt, scene.time.beta1, scene.time.beta2, b3, vdot, vddot,
+                          vdot_new, vddot_new);
     evaluate_sources(t1, source);
     physics::FlowStep fs;
     fs.dt = dt;

@@ -827,6 +827,21 @@ void Flow::undrained_coefficients(const UndrainedStep& step, std::span<double> b
   }
 }
 
+void volume_rates(std::span<const double> increment, double dt, double beta1, double beta2,
+                  double beta3, std::span<const double> rate_n,
+                  std::span<const double> acceleration_n, std::span<double> rate,
+                  std::span<double> acceleration) {
+  const std::size_t n = increment.size();
+  if (acceleration_n.empty()) {
+    for (std::size_t i = 0; i < n; ++i) rate[i] = beta3_rate(increment[i], dt, beta3, rate_n[i]);
+    return;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    rate[i] = newmark_rate(increment[i], dt, beta1, beta2, rate_n[i], acceleration_n[i]);
+    acceleration[i] = newmark_acceleration(increment[i], dt, beta1, rate_n[i], acceleration_n[i]);
+  }
+}
+
 void Flow::predictor(const UndrainedStep& step, std::span<const double> deps_v,
                      std::span<double> p_tilde, std::span<double> dp_deps) const {
   const Impl& m = *impl_;

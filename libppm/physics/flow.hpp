@@ -162,6 +162,15 @@ inline double newmark_rate(double increment, double dt, double beta1, double bet
   return 2.0 * r / dt * increment - (2.0 * r - 1.0) * rate_n - dt * (r - 1.0) * acceleration_n;
 }
 
+/// The volume-coupling rates of a stage, per point: the beta3 rule (beta3_rate) when
+/// acceleration_n is empty, else the Newmark rule (64), (65) (physics.volume_rate: paper),
+/// which also writes the accelerations. Sizes: rate_n, rate as increment; the
+/// accelerations too when used.
+void volume_rates(std::span<const double> increment, double dt, double beta1, double beta2,
+                  double beta3, std::span<const double> rate_n,
+                  std::span<const double> acceleration_n, std::span<double> rate,
+                  std::span<double> acceleration);
+
 /// The Newmark acceleration (65) of a scalar: xddot_n+1 = 2/(beta1 dt^2) dx - 2/(beta1 dt)
 /// xdot_n - (1/beta1 - 1) xddot_n.
 inline double newmark_acceleration(double increment, double dt, double beta1, double rate_n,

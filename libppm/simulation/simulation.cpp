@@ -872,20 +872,10 @@ struct Simulation::Impl {
   }
 
   /// The flow stage (84)-(90) on the updated configuration x. False when Newton fails.
-  /// vdot_n+1 (and vddot_n+1) of the volume change deps_flow: the beta3 rule, or the
-  /// Newmark rule (64), (65) with physics.volume_rate: paper.
+  /// vdot_n+1 (and vddot_n+1) of the volume change deps_flow (physics::volume_rates).
   void volume_rates(double dt) {
-    const double b3 = scene.time.beta3;
-    if (vddot.empty()) {
-      for (Index i = 0; i < n_points; ++i)
-        vdot_new[i] = physics::beta3_rate(deps_flow[i], dt, b3, vdot[i]);
-      return;
-    }
-    const double b1 = scene.time.beta1, b2 = scene.time.beta2;
-    for (Index i = 0; i < n_points; ++i) {
-      vdot_new[i] = physics::newmark_rate(deps_flow[i], dt, b1, b2, vdot[i], vddot[i]);
-      vddot_new[i] = physics::newmark_acceleration(deps_flow[i], dt, b1, vdot[i], vddot[i]);
-    }
+    physics::volume_rates(deps_flow, dt, scene.time.beta1, scene.time.beta2, scene.time.beta3, vdot,
+                          vddot, vdot_new, vddot_new);
   }
 
   bool flow_stage(double dt, double t1, std::string* why) {

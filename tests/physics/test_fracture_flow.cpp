@@ -93,6 +93,18 @@ void cut_plane(Scene& s, double z0, double ext) {
   ppm::discretization::cut_bonds(s.points, s.family_options, {crack}, s.family);
 }
 
+/// The cracked block of the kernel tests: 10 x 8 points at m = 3 cut through by the line
+/// y = 3.5 d (2D), or 5 x 5 x 6 at m = 2 cut by the plane z = 2.5 d (3D).
+Scene cracked_block(int dim, double d) {
+  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
+  if (dim == 2) {
+    cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
+  } else {
+    cut_plane(s, 2.5 * d, 1.0);
+  }
+  return s;
+}
+
 FlowMaterial material(RetentionModel retention, double permeability) {
   FlowMaterial m;
   m.permeability = permeability;
@@ -839,12 +851,7 @@ TEST(UndrainedFracture, ApertureGradientIsExact) {
 
 void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool paper = false) {
   const double d = 0.01;
-  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
-  if (dim == 2) {
-    cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
-  } else {
-    cut_plane(s, 2.5 * d, 1.0);
-  }
+  Scene s = cracked_block(dim, d);
   const Index np = s.points.size(), nd = np * dim;
   const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
   const FractureFlow ff = make_fracture(s, material(vg, 1e-14));
@@ -936,12 +943,7 @@ TEST(FusedResidual, MatchesTheBondStatePath) {
   for (const int dim : {2, 3})
     for (const int model : {0, 1, 2}) {
       const bool neo = model == 1;
-      Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
-      if (dim == 2) {
-        cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
-      } else {
-        cut_plane(s, 2.5 * d, 1.0);
-      }
+      Scene s = cracked_block(dim, d);
       const Index np = s.points.size(), nd = np * dim, nb = s.family.num_bonds();
       ppm::material::CorrespondenceElastic ce;
       ce.moduli = {.bulk = 8.0e6, .shear = 3.0e6};
@@ -997,12 +999,7 @@ TEST(UndrainedFracture, PaperWaterForceTangentMatchesCentralDifferences) {
 TEST(PaperWaterForce, SignsAndOrdinaryKernelOnBrokenBonds) {
   const double d = 0.01;
   for (const int dim : {2, 3}) {
-    Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
-    if (dim == 2) {
-      cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
-    } else {
-      cut_plane(s, 2.5 * d, 1.0);
-    }
+    Scene s = cracked_block(dim, d);
     const Index np = s.points.size(), nd = np * dim;
     const Family& fam = s.family;
     ppm::material::CorrespondenceElastic ce;
@@ -1103,12 +1100,7 @@ void break_pair(const Family& f, std::vector<std::uint8_t>& broken, Index b) {
 /// (its fracture load: UndrainedFracture.NeoHookeanMechanicsTangentMatchesCentralDifferences).
 void check_hanging_points(int dim, bool crossing, bool neo = false) {
   const double d = 0.01;
-  Scene s = dim == 2 ? make_scene(2, {10, 8, 1}, d, 3.0) : make_scene(3, {5, 5, 6}, d, 2.0);
-  if (dim == 2) {
-    cut_line(s, {4.5 * d, 3.5 * d}, 0.0, 20.0 * d);
-  } else {
-    cut_plane(s, 2.5 * d, 1.0);
-  }
+  Scene s = cracked_block(dim, d);
   const Index np = s.points.size(), nd = np * dim, nb = s.family.num_bonds();
   const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
   const FractureFlow ff = make_fracture(s, material(vg, 1e-14));

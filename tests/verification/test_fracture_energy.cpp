@@ -183,8 +183,8 @@ TEST(FractureEnergy, SteadyCrackGrowthM5) {
   check_strip(5, 0.15);
 }
 
-// 3D, the ordinary model: a periodic slab of 2m + 1 layers (benchmark-sized: run by hand
-// with --gtest_also_run_disabled_tests).
+// 3D, the ordinary model: a periodic slab of 2m + 1 layers. Benchmark-sized, so disabled in
+// the suite: tests/bench/strip3d.sh runs it (and records what it measured).
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
   for (const int m : {2, 3}) {
     const auto r = run_strip(m, 6, 3, 1.0, 3, "ordinary_elastic");

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Issue 3 benchmark: steady crack growth in a 3D periodic slab with the ordinary model at
+# m = 2 and 3 (FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary in
+# tests/verification/test_fracture_energy.cpp: too slow for the suite). Usage:
+#   tests/bench/strip3d.sh [BUILD_DIR] [THREADS]
+# Measured 2026-12-22 (2 threads): m = 2 (2,160 points, 44 s): first breakage at 0.91
+# Delta_c, then the crack turns at the pre-crack tip instead of running (no steady window);
+# m = 3 (6,804 points, 3.1 GB): > 10 min (the LPS tangent is refactorized every iteration).
+set -euo pipefail
+build=${1:-build/release}
+export OMP_NUM_THREADS=${2:-2}
+exec "$build/tests/verification/test_verification_long" --gtest_also_run_disabled_tests \
+  --gtest_filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary'
