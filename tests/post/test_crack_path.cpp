@@ -197,6 +197,30 @@ TEST(CrackSurface3D, Curved) {
            "curved");
 }
 
+// A notch shorter than 1.5 delta has both ends within reach of the growth: only the end the
+// growth starts from (its tip, the nearer) gets the kink, once (before: the far end claimed
+// the branch first, and both ends reported a kink, the far one at ~140 degrees).
+TEST(CrackPath2D, ShortNotchHasOneKinkAtItsTip) {
+  io::Model model = lattice_model(2, {80, 60, 0}, 1.0, 3.0);
+  const Vec3 tip{30.2, 30.2, 0};
+  const double ang = 40.0 * 3.14159265358979323846 / 180.0;
+  const Vec3 end{tip[0] + 35.0 * std::cos(ang), tip[1] + 35.0 * std::sin(ang), 0};
+  model.cracks = {discretization::crack_from_polyline("notch", {{27.2, 30.2, 0}, tip})};
+  discretization::FamilyOptions fo;
+  fo.horizon_ratio = 3.0;
+  model.family.precut.assign(model.family.neighbors.size(), 0);
+  discretization::cut_bonds(model.points, fo, model.cracks, model.family);
+  auto broken = crossing_bonds(model, {polyline_crack({tip, end})});
+  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] |= model.family.precut[b];
+  const StepCracks sc = analyse_step(model, broken, 1, 1.0);
+  ASSERT_EQ(sc.paths.size(), 1u);
+  const auto& p = sc.paths[0];
+  ASSERT_EQ(p.kinks.size(), 1u);
+  EXPECT_LE(dist(p.kinks[0].precut_tip, tip), 1e-12);
+  EXPECT_NEAR(p.kinks[0].angle * 180.0 / 3.14159265358979323846, 40.0, 3.0);
+  EXPECT_LE(dist(p.branches[p.kinks[0].branch].vertices.front(), tip), 3.0);
+}
+
 TEST(CrackPath2D, PrecutSeparatedFromGrowthWithKink) {
   // Pre-cut notch along y = 30.2 from x = 5.2 to 30.2, growth from its tip at 40 degrees.
   io::Model model = lattice_model(2, {80, 60, 0}, 1.0, 3.0);

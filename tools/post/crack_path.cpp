@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -773,39 +774,60 @@ StepCracks analyse_step(const io::Model& model, const std::vector<std::uint8_t>&
   sc.paths = extract_paths(cloud, d, delta, options);
   // Growth starting at a pre-cut tip: the branch end nearest to a pre-crack end within
   // 1.5 delta (the growth band near the tip is thinned by the pre-cut bonds themselves).
-  for (const auto& pc : sc.precut) {
-    const auto& v = pc.path.vertices;
+  // Pairs are taken nearest first, each pre-crack end and each branch at most once: a
+  // pre-crack shorter than 1.5 delta has both its ends near the growth, and only the end
+  // the growth starts from (the nearer) is its kink.
+  struct Candidate {
+    double dist;
+    std::size_t precut;
+    int end;
+    std::size_t path, branch;
+    int branch_end;
+  };
+  std::vector<Candidate> cand;
+  for (std::size_t c = 0; c < sc.precut.size(); ++c) {
+    const auto& v = sc.precut[c].path.vertices;
     if (v.size() < 2) continue;
     for (int end = 0; end < 2; ++end) {
       const Vec3 tip = end == 0 ? v.front() : v.back();
-      const Vec3 dir = unit(end == 0 ? sub(v[0], v[1]) : sub(v.back(), v[v.size() - 2]));
-      double best = 1.5 * delta;
-      CrackPath* bp = nullptr;
-      Index bb = -1;
-      int be = 0;
-      for (auto& p : sc.paths)
-        for (std::size_t b = 0; b < p.branches.size(); ++b) {
-          const auto& bv = p.branches[b].vertices;
+      for (std::size_t q = 0; q < sc.paths.size(); ++q)
+        for (std::size_t b = 0; b < sc.paths[q].branches.size(); ++b) {
+          const auto& bv = sc.paths[q].branches[b].vertices;
           for (int e = 0; e < 2; ++e) {
             const double dist = norm(sub(e == 0 ? bv.front() : bv.back(), tip));
-            if (dist < best) best = dist, bp = &p, bb = static_cast<Index>(b), be = e;
+            if (dist < 1.5 * delta) cand.push_back({dist, c, end, q, b, e});
           }
         }
-      if (!bp) continue;
-      auto& bv = bp->branches[bb].vertices;
-      if (be == 1) std::reverse(bv.begin(), bv.end());  // branches run from the pre-cut tip
-      const double L = bp->branches[bb].length();
-      // Initial direction: the chord over arclength [delta, 4 delta] (the first delta of
-      // the growth band is thinned on one side by the pre-cut bonds and bends there).
-      const Vec3 bdir = unit(
-          sub(point_at(bv, std::min(4.0 * delta, L)), point_at(bv, std::min(delta, 0.25 * L))));
-      bp->kinks.push_back({pc.name, tip, bb, signed_angle(dir, bdir)});
-      auto& tips = bp->tips;
-      tips.erase(
-          std::remove_if(tips.begin(), tips.end(),
-                         [&](const Vec3& t) { return norm(sub(t, bv.front())) < 1e-12 * d; }),
-          tips.end());
     }
+  }
+  std::stable_sort(cand.begin(), cand.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
+  std::vector<std::array<bool, 2>> end_used(sc.precut.size(), {false, false});
+  std::vector<std::vector<bool>> branch_used(sc.paths.size());
+  for (std::size_t q = 0; q < sc.paths.size(); ++q)
+    branch_used[q].assign(sc.paths[q].branches.size(), false);
+  for (const Candidate& k : cand) {
+    if (end_used[k.precut][k.end] || branch_used[k.path][k.branch]) continue;
+    end_used[k.precut][k.end] = true;
+    branch_used[k.path][k.branch] = true;
+    const auto& pc = sc.precut[k.precut];
+    const auto& v = pc.path.vertices;
+    const Vec3 tip = k.end == 0 ? v.front() : v.back();
+    const Vec3 dir = unit(k.end == 0 ? sub(v[0], v[1]) : sub(v.back(), v[v.size() - 2]));
+    CrackPath* bp = &sc.paths[k.path];
+    const Index bb = static_cast<Index>(k.branch);
+    auto& bv = bp->branches[bb].vertices;
+    if (k.branch_end == 1) std::reverse(bv.begin(), bv.end());  // branches run from the tip
+    const double L = bp->branches[bb].length();
+    // Initial direction: the chord over arclength [delta, 4 delta] (the first delta of
+    // the growth band is thinned on one side by the pre-cut bonds and bends there).
+    const Vec3 bdir =
+        unit(sub(point_at(bv, std::min(4.0 * delta, L)), point_at(bv, std::min(delta, 0.25 * L))));
+    bp->kinks.push_back({pc.name, tip, bb, signed_angle(dir, bdir)});
+    auto& tips = bp->tips;
+    tips.erase(std::remove_if(tips.begin(), tips.end(),
+                              [&](const Vec3& t) { return norm(sub(t, bv.front())) < 1e-12 * d; }),
+               tips.end());
   }
   return sc;
 }
