@@ -1371,6 +1371,11 @@ void validate_physics(Context& c, Scene& sc) {
   if (p.rigid_skeleton && p.inertia)
     c.error(c.mark("physics.inertia"), "physics.inertia",
             "inertia has no meaning with a rigid skeleton");
+  if (p.volume_rate == VolumeRateRule::paper && p.split == SplitScheme::fixed_stress)
+    c.error(c.mark("physics.volume_rate"), "physics.volume_rate",
+            "the paper's volume rate (the Newmark velocity (64)) belongs to the paper's "
+            "undrained split; the fixed_stress split iterates to the backward-Euler step "
+            "(use split: undrained or drained, or volume_rate: beta3)");
   if (p.water_force == WaterForceRule::paper)
     for (const auto& m : sc.materials)
       if (const auto* ce = std::get_if<material::CorrespondenceElastic>(&m.model);

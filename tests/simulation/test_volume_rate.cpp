@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "io/scene.hpp"
 #include "physics/flow.hpp"
 #include "simulation/model_builder.hpp"
@@ -130,6 +131,22 @@ TEST(VolumeRate, Beta3RuleIsExactAndNewmarkOscillates) {
   const auto other = compress("paper", 0.8, 0.6, 1);
   EXPECT_LT(worst(other, discrete(true, 0.8, 0.6, 1)), 1e-8);
   EXPECT_NEAR(other[0][0], 1.5, 1e-4);
+}
+
+TEST(VolumeRate, PaperRuleIsRefusedWithTheFixedStressSplit) {
+  const std::string yaml = R"(ppm: 1
+dimension: 2
+geometry: {domain: {box: {min: [0, 0], max: [0.01, 0.01]}}, spacing: 0.001}
+materials:
+  soil: {bulk_modulus: 1.0e9, shear_modulus: 0.6e9, porosity: 0.3, fluid: {permeability: 1.0e-15}}
+physics: {fluid: saturated, split: fixed_stress, volume_rate: paper}
+)";
+  try {
+    io::parse_scene_text(yaml, "fixed_stress.yaml");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("physics.volume_rate"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
