@@ -197,22 +197,34 @@ TEST(CrackSurface3D, Curved) {
            "curved");
 }
 
+/// A pre-cut notch along y = 30.2 from x = notch_start to the tip (30.2, 30.2) on an 80 x 60
+/// lattice (d = 1, m = 3), and 35 units of growth from the tip at 40 degrees; the model's
+/// broken bonds are the notch's and the growth's.
+struct NotchWithGrowth {
+  io::Model model = lattice_model(2, {80, 60, 0}, 1.0, 3.0);
+  Vec3 tip{30.2, 30.2, 0};
+  Vec3 end{};
+  std::vector<std::uint8_t> broken;
+  explicit NotchWithGrowth(double notch_start) {
+    const double ang = 40.0 * 3.14159265358979323846 / 180.0;
+    end = {tip[0] + 35.0 * std::cos(ang), tip[1] + 35.0 * std::sin(ang), 0};
+    model.cracks = {discretization::crack_from_polyline("notch", {{notch_start, 30.2, 0}, tip})};
+    discretization::FamilyOptions fo;
+    fo.horizon_ratio = 3.0;
+    model.family.precut.assign(model.family.neighbors.size(), 0);
+    discretization::cut_bonds(model.points, fo, model.cracks, model.family);
+    broken = crossing_bonds(model, {polyline_crack({tip, end})});
+    for (std::size_t b = 0; b < broken.size(); ++b) broken[b] |= model.family.precut[b];
+  }
+};
+
 // A notch shorter than 1.5 delta has both ends within reach of the growth: only the end the
 // growth starts from (its tip, the nearer) gets the kink, once (before: the far end claimed
 // the branch first, and both ends reported a kink, the far one at ~140 degrees).
 TEST(CrackPath2D, ShortNotchHasOneKinkAtItsTip) {
-  io::Model model = lattice_model(2, {80, 60, 0}, 1.0, 3.0);
-  const Vec3 tip{30.2, 30.2, 0};
-  const double ang = 40.0 * 3.14159265358979323846 / 180.0;
-  const Vec3 end{tip[0] + 35.0 * std::cos(ang), tip[1] + 35.0 * std::sin(ang), 0};
-  model.cracks = {discretization::crack_from_polyline("notch", {{27.2, 30.2, 0}, tip})};
-  discretization::FamilyOptions fo;
-  fo.horizon_ratio = 3.0;
-  model.family.precut.assign(model.family.neighbors.size(), 0);
-  discretization::cut_bonds(model.points, fo, model.cracks, model.family);
-  auto broken = crossing_bonds(model, {polyline_crack({tip, end})});
-  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] |= model.family.precut[b];
-  const StepCracks sc = analyse_step(model, broken, 1, 1.0);
+  const NotchWithGrowth n(27.2);
+  const Vec3 tip = n.tip;
+  const StepCracks sc = analyse_step(n.model, n.broken, 1, 1.0);
   ASSERT_EQ(sc.paths.size(), 1u);
   const auto& p = sc.paths[0];
   ASSERT_EQ(p.kinks.size(), 1u);
@@ -223,18 +235,9 @@ TEST(CrackPath2D, ShortNotchHasOneKinkAtItsTip) {
 
 TEST(CrackPath2D, PrecutSeparatedFromGrowthWithKink) {
   // Pre-cut notch along y = 30.2 from x = 5.2 to 30.2, growth from its tip at 40 degrees.
-  io::Model model = lattice_model(2, {80, 60, 0}, 1.0, 3.0);
-  const Vec3 tip{30.2, 30.2, 0};
-  const double ang = 40.0 * 3.14159265358979323846 / 180.0;
-  const Vec3 end{tip[0] + 35.0 * std::cos(ang), tip[1] + 35.0 * std::sin(ang), 0};
-  model.cracks = {discretization::crack_from_polyline("notch", {{5.2, 30.2, 0}, tip})};
-  discretization::FamilyOptions fo;
-  fo.horizon_ratio = 3.0;
-  model.family.precut.assign(model.family.neighbors.size(), 0);
-  discretization::cut_bonds(model.points, fo, model.cracks, model.family);
-  auto broken = crossing_bonds(model, {polyline_crack({tip, end})});
-  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] |= model.family.precut[b];
-  const StepCracks sc = analyse_step(model, broken, 7, 1.5);
+  const NotchWithGrowth n(5.2);
+  const Vec3 tip = n.tip, end = n.end;
+  const StepCracks sc = analyse_step(n.model, n.broken, 7, 1.5);
   ASSERT_EQ(sc.precut.size(), 1u);
   EXPECT_NEAR(sc.precut[0].size, 25.0, 1e-12);
   ASSERT_EQ(sc.paths.size(), 1u);
