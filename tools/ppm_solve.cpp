@@ -180,6 +180,10 @@ int main(int argc, char** argv) {
         summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
         summary.linear_iterations, summary.cutbacks, summary.broken_bonds,
         summary.dissipated_energy, summary.external_work);
+    if (summary.mechanics_times.total() > 0.0)
+      spdlog::info("time in mechanics: {}", summary.mechanics_times.describe());
+    if (summary.flow_times.total() > 0.0)
+      spdlog::info("time in flow: {}", summary.flow_times.describe());
     spdlog::info("results: {}", std::filesystem::absolute(ro.output_path).string());
     return 0;
   });

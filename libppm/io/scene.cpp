@@ -1096,7 +1096,12 @@ const Schema<SolverSpec>& solver_schema() {
            integer<SolverSpec>("max_iterations", [](auto& t) -> auto& { return t.max_iterations; },
                                {.check = at_least(1)}),
            boolean<SolverSpec>(
-               "line_search", [](auto& t) -> auto& { return t.line_search; })}),
+               "line_search", [](auto& t) -> auto& { return t.line_search; }),
+           enumeration<SolverSpec, PredictorChoice>("predictor",
+                                                    [](auto& t) -> auto& { return t.predictor; },
+                                                    {{"none", PredictorChoice::none},
+                                                     {"linear", PredictorChoice::linear},
+                                                     {"quadratic", PredictorChoice::quadratic}})}),
       enumeration<SolverSpec, LinearSolverChoice>("linear",
                                                   [](auto& t) -> auto& { return t.linear; },
                                                   {{"auto", LinearSolverChoice::automatic},
@@ -1122,7 +1127,9 @@ const Schema<SolverSpec>& solver_schema() {
                                 {"none", FactorizationReuseChoice::none}}),
                            integer<SolverSpec>("refactorize_after",
                                                [](auto& t) -> auto& { return t.refactorize_after; },
-                                               {.check = at_least(1)})}),
+                                               {.check = at_least(1)}),
+                           boolean<SolverSpec>(
+                               "matrix_free", [](auto& t) -> auto& { return t.matrix_free; })}),
       section<SolverSpec>(
           "coupling", {integer<SolverSpec>("max_iterations", [](auto& t) -> auto& {
                          return t.coupling_max_iterations;

@@ -269,16 +269,21 @@ enum class PreconditionerChoice { automatic, gamg, hypre, jacobi, none };
 /// solver.factorization.reuse: when Newton refactorizes (solver/newton.hpp).
 enum class FactorizationReuseChoice { krylov, exact, none };
 
+/// solver.newton.predictor: the initial guess of each stage's Newton (solver/predictor.hpp).
+enum class PredictorChoice { none, linear, quadratic };
+
 struct SolverSpec {
   double rtol = 1e-6;  ///< Newton relative tolerance
   double atol = 0.0;   ///< absolute floor; 0 -> 1e-10 * reference residual scale
   int max_iterations = 25;
   bool line_search = true;
+  PredictorChoice predictor = PredictorChoice::quadratic;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   double linear_rtol = 1e-10;
   PreconditionerChoice preconditioner = PreconditionerChoice::automatic;
   FactorizationReuseChoice reuse = FactorizationReuseChoice::krylov;
-  int refactorize_after = 20;        ///< krylov reuse: GMRES iterations before refactorizing
+  int refactorize_after = 20;  ///< krylov reuse: GMRES iterations before refactorizing
+  bool matrix_free = true;     ///< krylov reuse: the mechanical GMRES differences the residual
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
   /// A flow stage whose converged water balance is off by more than this (relative to the

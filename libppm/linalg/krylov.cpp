@@ -18,7 +18,15 @@ double dot(const double* a, const double* b, Index n) {
 KrylovResult PreconditionedGmres::solve(const CsrMatrix& a, LinearSolver& m,
                                         std::span<const double> b, std::span<double> x, double rtol,
                                         int max_iterations) {
-  const Index n = a.rows;
+  PPM_ASSERT(static_cast<Index>(b.size()) == a.rows);
+  return solve([&a](std::span<const double> in, std::span<double> out) { a.multiply(in, out); }, m,
+               b, x, rtol, max_iterations);
+}
+
+KrylovResult PreconditionedGmres::solve(const Operator& a, LinearSolver& m,
+                                        std::span<const double> b, std::span<double> x, double rtol,
+                                        int max_iterations) {
+  const auto n = static_cast<Index>(b.size());
   PPM_ASSERT(static_cast<Index>(b.size()) == n && static_cast<Index>(x.size()) == n);
   const int mr = std::max(1, restart_);
   v_.resize(static_cast<std::size_t>(mr + 1) * n);
@@ -55,7 +63,7 @@ KrylovResult PreconditionedGmres::solve(const CsrMatrix& a, LinearSolver& m,
       double* vn = v_.data() + static_cast<std::size_t>(j + 1) * n;
       double* zj = zb_.data() + static_cast<std::size_t>(j) * n;
       m.apply_inverse(std::span<const double>(vj, n), std::span<double>(zj, n));
-      a.multiply(std::span<const double>(zj, n), w_);
+      a(std::span<const double>(zj, n), w_);
       ++out.iterations;
       double* hj = h_.data() + static_cast<std::size_t>(j) * (mr + 1);  // column j
       for (int i = 0; i <= j; ++i) {
@@ -97,7 +105,7 @@ KrylovResult PreconditionedGmres::solve(const CsrMatrix& a, LinearSolver& m,
       for (Index q = 0; q < n; ++q) x[q] += y_[i] * zi[q];
     }
     // True residual: restart from it (or stop).
-    a.multiply(x, w_);
+    a(x, w_);
     for (Index q = 0; q < n; ++q) r_[q] = b[q] - w_[q];
     r_norm = std::sqrt(dot(r_.data(), r_.data(), n));
     if (!std::isfinite(r_norm)) break;

@@ -4,6 +4,7 @@
 // (issue 8): a few triangular solves instead of a new factorization.
 #pragma once
 
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -30,6 +31,11 @@ class PreconditionedGmres {
   /// restart and at the end) or `max_iterations` preconditioner applications. `m` must
   /// hold a factorization of some matrix of A's size (its solve() is M^-1).
   KrylovResult solve(const CsrMatrix& a, LinearSolver& m, std::span<const double> b,
+                     std::span<double> x, double rtol, int max_iterations);
+  /// The same with the matrix given as its product y = A x (a matrix-free Jacobian: a
+  /// directional difference of the residual, solver::Newton).
+  using Operator = std::function<void(std::span<const double>, std::span<double>)>;
+  KrylovResult solve(const Operator& a, LinearSolver& m, std::span<const double> b,
                      std::span<double> x, double rtol, int max_iterations);
 
  private:

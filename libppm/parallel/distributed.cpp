@@ -375,6 +375,11 @@ Index DistributedNewton::worst(std::span<const double> r,
 }
 
 solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::span<double> x) {
+  return solve(system, x, {});
+}
+
+solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::span<double> x,
+                                              std::span<const double> guess) {
   const Index n = map_.local_dofs;
   const auto constrained = system.constrained();
   r_.assign(n, 0.0);
@@ -393,6 +398,18 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
   report.residuals.push_back(nrm);
   const double target =
       std::max(options_.rtol * std::min(nrm, options_.reference_max), options_.atol);
+  if (!guess.empty() && std::isfinite(nrm) && nrm > target) {  // global norms: one decision
+    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+    system.residual(x_trial_, r_trial_);
+    const double g = norm(r_trial_, constrained);
+    if (std::isfinite(g) && g < nrm) {
+      std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
+      std::swap(r_, r_trial_);
+      nrm = g;
+      report.residuals[0] = g;
+      report.predicted = true;
+    }
+  }
   int since_factorization = 0;
   for (int k = 0;; ++k) {
     if (!std::isfinite(nrm)) {

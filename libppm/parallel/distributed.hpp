@@ -138,6 +138,10 @@ class DistributedNewton {
   DistributedNewton(solver::NewtonOptions options, const DofMap& map, Halo& halo,
                     DistributedLinearSolver& linear);
   solver::NewtonReport solve(DistributedSystem& system, std::span<double> x);
+  /// solver::Newton::solve's predictor start: from `guess` (local dofs, ghosts consistent)
+  /// when its global |R| is below that of x; the tolerance stays relative to |R(x)|.
+  solver::NewtonReport solve(DistributedSystem& system, std::span<double> x,
+                             std::span<const double> guess);
   void invalidate() { have_factorization_ = false; }
   const solver::NewtonOptions& options() const { return options_; }
   void set_options(const solver::NewtonOptions& o) { options_ = o; }

@@ -19,6 +19,7 @@
 #include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
 #include "simulation/scene_physics.hpp"
+#include "solver/predictor.hpp"
 
 namespace ppm::parallel {
 
@@ -237,6 +238,8 @@ struct ParallelSimulation::Impl {
   std::unique_ptr<Halo> halo_u, halo_p;
   std::unique_ptr<DistributedLinearSolver> linear, flow_linear;
   std::unique_ptr<DistributedNewton> newton, flow_newton;
+  solver::Extrapolator u_pred;  // solver.newton.predictor (as the serial runner's)
+  std::vector<double> guess_u;
 
   // State at t_n (local arrays, ghosts valid).
   double t = 0.0;
@@ -458,6 +461,7 @@ struct ParallelSimulation::Impl {
       no.max_iterations = s.solver.max_iterations;
       no.line_search = s.solver.line_search;
       newton = std::make_unique<DistributedNewton>(no, *map_u, *halo_u, *linear);
+      u_pred = solver::Extrapolator(simulation::predictor_order(s.solver.predictor));
     }
     if (fluid) setup_flow(threads, fo);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, fo);
@@ -1436,8 +1440,13 @@ struct ParallelSimulation::Impl {
       }
     };
     const std::vector<double> x_start = fracture_undrained ? x : std::vector<double>{};
+    if (u_pred.size() == 0) u_pred.push(t, u);
+    guess_u.resize(u.size());
+    const bool predicted = u_pred.predict(t1, guess_u);  // as the serial runner
     for (int pass = 0;; ++pass) {
-      auto nr = newton->solve(*system, x);
+      auto nr = newton->solve(
+          *system, x,
+          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>());
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
@@ -1538,6 +1547,7 @@ struct ParallelSimulation::Impl {
       for (Index i = 0; i < nld; ++i) v[i] = (x[i] - u[i]) / dt;
     }
     u.swap(x);
+    u_pred.push(t1, u);
     residual_n = r;
     if (fluid) {
       commit_flow(dt);
@@ -1671,6 +1681,14 @@ struct ParallelSimulation::Impl {
     io::CheckpointData c;
     c.note = note;
     c.reals["u"] = gather(u, dim);
+    {  // the predictor's history (simulation.cpp's put_predictor)
+      std::vector<double> times;
+      for (int k = 0; k < u_pred.size(); ++k) {
+        times.push_back(u_pred.time(k));
+        c.reals["predictor_u_" + std::to_string(k)] = gather(u_pred.state(k), dim);
+      }
+      c.reals["predictor_u_times"] = times;
+    }
     c.reals["v"] = gather(v, dim);
     c.reals["a"] = gather(a, dim);
     c.reals["dissipated"] = gather(dissipated, 1);
@@ -1745,6 +1763,19 @@ struct ParallelSimulation::Impl {
       return it->second;
     };
     points("u", u, dim);
+    u_pred.reset();
+    if (const auto pt = c.reals.find("predictor_u_times"); pt != c.reals.end()) {
+      std::vector<double> state;
+      for (std::size_t k = 0; k < pt->second.size(); ++k) {
+        const std::string key = "predictor_u_" + std::to_string(k);
+        if (!c.reals.count(key)) {
+          u_pred.reset();
+          break;
+        }
+        points(key.c_str(), state, dim);
+        u_pred.push(pt->second[k], state);
+      }
+    }
     points("v", v, dim);
     points("a", a, dim);
     points("dissipated", dissipated, 1);

@@ -70,4 +70,16 @@ bool water_balance_acceptable(const io::Scene& s, double relative_error, double 
   return false;
 }
 
+int predictor_order(io::PredictorChoice c) {
+  switch (c) {
+    case io::PredictorChoice::none:
+      return 0;
+    case io::PredictorChoice::linear:
+      return 1;
+    case io::PredictorChoice::quadratic:
+      break;
+  }
+  return 2;
+}
+
 }  // namespace ppm::simulation

@@ -30,4 +30,7 @@ double initial_effective_stress(const io::Scene& s, const io::MaterialSpec& m);
 bool water_balance_acceptable(const io::Scene& s, double relative_error, double t1, double dt,
                               std::string* why);
 
+/// solver.newton.predictor as a solver::Extrapolator order (none 0, linear 1, quadratic 2).
+int predictor_order(io::PredictorChoice c);
+
 }  // namespace ppm::simulation

@@ -18,6 +18,7 @@
 #include "physics/mechanics.hpp"
 #include "simulation/scene_physics.hpp"
 #include "solver/newton.hpp"
+#include "solver/predictor.hpp"
 
 namespace ppm::simulation {
 
@@ -203,6 +204,12 @@ struct Simulation::Impl {
   std::unique_ptr<linalg::LinearSolver> linear;
   std::unique_ptr<MechanicalSystem> system;
   std::unique_ptr<solver::Newton> newton;
+  // solver.newton.predictor: the accepted displacements, extrapolated to the next step's
+  // time as the mechanical Newton's initial guess (solver/predictor.hpp); checkpointed.
+  // (The flow stage starts from the undrained pressure p~: extrapolated pressures gain
+  // no iteration there and leave the water balance at the tolerance instead of below it.)
+  solver::Extrapolator u_pred;
+  std::vector<double> guess_u;
   bool inertia = false;
   bool fracture = false;
   bool rigid = false;  // flow only on a rigid skeleton: no displacement unknowns (design §7)
@@ -498,7 +505,9 @@ struct Simulation::Impl {
     no.line_search = s.solver.line_search;
     no.reuse = reuse_of(s.solver.reuse);
     no.refactorize_after = s.solver.refactorize_after;
+    no.matrix_free = s.solver.matrix_free;
     newton = std::make_unique<solver::Newton>(no, *linear);
+    u_pred = solver::Extrapolator(predictor_order(s.solver.predictor));
 
     if (fluid) setup_flow(threads, mo.family);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
@@ -557,6 +566,9 @@ struct Simulation::Impl {
     no.line_search = s.solver.line_search;
     no.reuse = reuse_of(s.solver.reuse);
     no.refactorize_after = s.solver.refactorize_after;
+    // The flow tangent (delta stencil, one dof per point) costs a few residuals to
+    // assemble, and the storage terms' differences sit near round-off: assembled.
+    no.matrix_free = false;
     flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
 
     const Index n = n_points;
@@ -1016,7 +1028,9 @@ struct Simulation::Impl {
     // pattern (the symbolic analysis is per pattern, not only per size).
     ff->tangent_pattern(*flow);
     if (ff->pattern_version() != flow_pattern_version) {
-      flow_newton = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+      auto fresh = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+      fresh->add_times(flow_newton->times());
+      flow_newton = std::move(fresh);
       flow_pattern_version = ff->pattern_version();
     }
   }
@@ -1172,8 +1186,15 @@ struct Simulation::Impl {
     Index new_total = 0;
     if (fracture_undrained) x_start.assign(x.begin(), x.end());
     double r0_step = 0.0;  // |R_0| of the step's first mechanical solve (couple())
+    if (u_pred.size() == 0) u_pred.push(t, u);
+    guess_u.resize(n_dofs);
+    const bool predicted = u_pred.predict(t1, guess_u);
     for (int pass = 0;; ++pass) {
-      auto nr = newton->solve(*system, x);
+      // The first pass (and its explicit-load retry) from the predictor; re-solves after
+      // bonds broke from the last pass.
+      auto nr = newton->solve(
+          *system, x,
+          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>());
       if (r0_step == 0.0) r0_step = nr.initial_residual;
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
@@ -1282,6 +1303,7 @@ struct Simulation::Impl {
       for (Index i = 0; i < n_dofs; ++i) v[i] = (x[i] - u[i]) / dt;
     }
     u.swap(x);
+    u_pred.push(t1, u);
     residual_n = r;
     for (Index i = 0; i < n_dofs; ++i)
       force_peak = std::max({force_peak, std::abs(r[i]), std::abs(f_ext[i])});
@@ -1604,9 +1626,37 @@ struct Simulation::Impl {
     c.scalars["successes_at_level"] = successes_at_level;
     // The kept factorizations (Krylov reuse: the iterates depend on them), so that a
     // restarted run refactorizes the same matrices and continues bitwise.
+    put_predictor(c, "predictor_u", u_pred);
     put_newton(c, "newton_mech", *newton, system->jacobian_version());
     if (fluid) put_newton(c, "newton_flow", *flow_newton, flow_system->jacobian_version());
     return c;
+  }
+
+  static void put_predictor(io::CheckpointData& c, const std::string& key,
+                            const solver::Extrapolator& e) {
+    std::vector<double> times;
+    for (int k = 0; k < e.size(); ++k) {
+      times.push_back(e.time(k));
+      c.reals[key + "_" + std::to_string(k)] = e.state(k);
+    }
+    c.reals[key + "_times"] = times;
+  }
+
+  /// Restores what put_predictor wrote (an older checkpoint without it: no history, the
+  /// next steps predict from the states they accept).
+  static void get_predictor(const io::CheckpointData& c, const std::string& key,
+                            solver::Extrapolator& e) {
+    e.reset();
+    const auto t = c.reals.find(key + "_times");
+    if (t == c.reals.end()) return;
+    for (std::size_t k = 0; k < t->second.size(); ++k) {
+      const auto x = c.reals.find(key + "_" + std::to_string(k));
+      if (x == c.reals.end()) {
+        e.reset();
+        return;
+      }
+      e.push(t->second[k], x->second);
+    }
   }
 
   static void put_newton(io::CheckpointData& c, const std::string& key, const solver::Newton& nt,
@@ -1740,6 +1790,7 @@ struct Simulation::Impl {
     update_preconditioner();
     update_fragments();
     update_mass();  // from the restored p, eps_v (before the Newton state sets the version)
+    get_predictor(c, "predictor_u", u_pred);
     if (rigid || !get_newton(c, "newton_mech", *newton, *system)) {
       system->bump_version();
       newton->invalidate();
@@ -1747,7 +1798,9 @@ struct Simulation::Impl {
     if (fluid) {
       if (ff) {
         ff->tangent_pattern(*flow);  // the fracture set's pattern, as the flow stage builds it
-        flow_newton = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+        auto fresh = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
+        fresh->add_times(flow_newton->times());
+        flow_newton = std::move(fresh);
         flow_pattern_version = ff->pattern_version();
       }
       if (!get_newton(c, "newton_flow", *flow_newton, *flow_system)) {
@@ -2136,6 +2189,8 @@ RunSummary Simulation::run(const RunOptions& options) {
   summary.stored_energy = s.e_stored;
   summary.kinetic_energy = s.e_kin;
   summary.dissipated_energy = s.d_total;
+  if (s.newton) summary.mechanics_times = s.newton->times();
+  if (s.flow_newton) summary.flow_times = s.flow_newton->times();
   return summary;
 }
 

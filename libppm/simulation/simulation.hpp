@@ -16,6 +16,7 @@
 #include "io/model_file.hpp"
 #include "io/results_file.hpp"
 #include "io/scene.hpp"
+#include "solver/newton.hpp"
 
 namespace ppm::simulation {
 
@@ -92,6 +93,8 @@ struct RunSummary {
   double stored_energy = 0.0;
   double kinetic_energy = 0.0;
   double dissipated_energy = 0.0;
+  /// Where the stages' Newton time went (residuals, tangents, factorizations, solves).
+  solver::NewtonTimes mechanics_times, flow_times;
 };
 
 /// Unknown counts and active stages (design §7), for the log and the tests.

@@ -1,1 +1,1 @@
-ppm_add_layer(solver SOURCES newton.cpp DEPENDS ppm::linalg)
+ppm_add_layer(solver SOURCES newton.cpp predictor.cpp DEPENDS ppm::linalg)

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -21,7 +22,44 @@ double free_norm(std::span<const double> r, std::span<const std::uint8_t> constr
   return std::sqrt(s);
 }
 
+NewtonTimes& NewtonTimes::operator+=(const NewtonTimes& o) {
+  residual += o.residual;
+  jacobian += o.jacobian;
+  factorize += o.factorize;
+  solve += o.solve;
+  krylov += o.krylov;
+  residuals += o.residuals;
+  jacobians += o.jacobians;
+  factorizations += o.factorizations;
+  solves += o.solves;
+  krylov_iterations += o.krylov_iterations;
+  return *this;
+}
+
+std::string NewtonTimes::describe() const {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(2) << "residual " << residual << " s (" << residuals
+     << "), tangent " << jacobian << " s (" << jacobians << "), factorize " << factorize << " s ("
+     << factorizations << "), direct solves " << solve << " s (" << solves << "), GMRES " << krylov
+     << " s (" << krylov_iterations << " it.)";
+  return os.str();
+}
+
 namespace {
+using Clock = std::chrono::steady_clock;
+/// Adds the seconds since construction to `sum` (and 1 to `count`) when it goes.
+class Timed {
+ public:
+  Timed(double& sum, long& count) : sum_(sum), t0_(Clock::now()) { ++count; }
+  ~Timed() { sum_ += std::chrono::duration<double>(Clock::now() - t0_).count(); }
+  Timed(const Timed&) = delete;
+  Timed& operator=(const Timed&) = delete;
+
+ private:
+  double& sum_;
+  Clock::time_point t0_;
+};
+
 Index worst_entry(std::span<const double> r, std::span<const std::uint8_t> constrained) {
   Index worst = -1;
   double w = -1.0;
@@ -106,6 +144,11 @@ void Newton::restore(NonlinearSystem& system, const NewtonState& state) {
 }
 
 NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
+  return solve(system, x, {});
+}
+
+NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
+                           std::span<const double> guess) {
   const Index n = system.size();
   const auto constrained = system.constrained();
   r_.assign(n, 0.0);
@@ -120,12 +163,31 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
   }
 
   NewtonReport report;
-  system.residual(x, r_);
+  {
+    Timed tm(times_.residual, times_.residuals);
+    system.residual(x, r_);
+  }
   double norm = free_norm(r_, constrained);
   report.initial_residual = norm;
   report.residuals.push_back(norm);
   const double target =
       std::max(options_.rtol * std::min(norm, options_.reference_max), options_.atol);
+  if (!guess.empty() && std::isfinite(norm) && norm > target) {
+    PPM_ASSERT(static_cast<Index>(guess.size()) == n);
+    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+    {
+      Timed tm(times_.residual, times_.residuals);
+      system.residual(x_trial_, r_trial_);
+    }
+    const double g = free_norm(r_trial_, constrained);
+    if (std::isfinite(g) && g < norm) {
+      std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
+      std::swap(r_, r_trial_);
+      norm = g;
+      report.residuals[0] = g;
+      report.predicted = true;
+    }
+  }
   int since_factorization = 0;
 
   for (int k = 0;; ++k) {
@@ -161,31 +223,72 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
                         have_factorization_ && !refactor_next_ && !forced;
     try {
       for (Index i = 0; i < n; ++i) r_trial_[i] = constrained[i] ? 0.0 : -r_[i];
-      bool solved = false;
+      bool solved = false, assembled = false;
+      // Forcing term: the linear error alone stays a tenth of the Newton target, so the
+      // iterates are those of exact Newton to well within the tolerance (a start near the
+      // target, the predictor's, needs a reduction of only 10 target / |R|).
+      const double eta = std::clamp(0.1 * target / norm, 1e-12, 1e-1);
+      // A directional difference is good to ~sqrt(eps) of the product: matrix-free only
+      // for forcing terms it can meet with margin.
+      const bool matrix_free = krylov && options_.matrix_free && eta >= 1e-6;
+      auto assemble = [&] {
+        Timed tm(times_.jacobian, times_.jacobians);
+        system.jacobian(x, jacobian_);
+        linalg::apply_dirichlet(jacobian_, constrained, system.dirichlet_diagonal());
+        assembled = true;
+      };
       if (current) {
+        Timed tm(times_.solve, times_.solves);
         linear_.solve(r_trial_, dx_);
         report.linear_iterations += linear_.stats().iterations;
         solved = true;
-      } else {
-        system.jacobian(x, jacobian_);
-        linalg::apply_dirichlet(jacobian_, constrained, system.dirichlet_diagonal());
+      } else if (!matrix_free) {
+        assemble();
       }
+      // The matrix-free Jacobian: J v = (R(x + h v) - R(x)) / h on the free rows (one
+      // residual per product, no assembly), the Dirichlet rows' diagonal on the others, as
+      // linalg::apply_dirichlet leaves the assembled one. h: sqrt(eps) (1 + |x|) / |v|.
+      const double diag = system.dirichlet_diagonal();
+      auto jv = [&](std::span<const double> v, std::span<double> out) {
+        double vn = 0.0, xn = 0.0;
+        for (Index i = 0; i < n; ++i) {
+          if (constrained[i]) continue;
+          vn += v[i] * v[i];
+          xn += x[i] * x[i];
+        }
+        vn = std::sqrt(vn);
+        if (!(vn > 0.0)) {
+          for (Index i = 0; i < n; ++i) out[i] = constrained[i] ? diag * v[i] : 0.0;
+          return;
+        }
+        const double h = 1.4901161193847656e-8 * (1.0 + std::sqrt(xn)) / vn;
+        for (Index i = 0; i < n; ++i) x_fd_[i] = constrained[i] ? x[i] : x[i] + h * v[i];
+        system.residual(x_fd_, r_fd_);
+        for (Index i = 0; i < n; ++i)
+          out[i] = constrained[i] ? diag * v[i] : (r_fd_[i] - r_[i]) / h;
+      };
       if (!solved && krylov) {
-        // Forcing term: the linear error alone stays a tenth of the Newton target, so
-        // the iterates are those of exact Newton to well within the tolerance.
-        const double eta = std::clamp(0.1 * target / norm, 1e-12, 1e-2);
         linalg::KrylovResult kr;
+        long krylov_calls = 0;
+        Timed tm(times_.krylov, krylov_calls);
         try {
           // Cap: what the kept factorization can still afford beyond the iterations its
           // first solve needed (or one factorization's worth for that first solve).
           const int left = krylov_budget() - krylov_excess_;
           const int cap = krylov_first_ > 0 ? krylov_first_ + left : left;
-          kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta,
-                            std::max(1, std::min(cap, options_.krylov_max_iterations)));
+          const int max_it = std::max(1, std::min(cap, options_.krylov_max_iterations));
+          if (matrix_free) {
+            x_fd_.resize(n);
+            r_fd_.resize(n);
+            kr = gmres_.solve(jv, linear_, r_trial_, dx_, eta, max_it);
+          } else {
+            kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta, max_it);
+          }
         } catch (const NumericalError&) {
           kr.converged = false;
         }
         report.linear_iterations += kr.iterations;
+        times_.krylov_iterations += kr.iterations;
         if (krylov_first_ == 0) krylov_first_ = std::max(1, kr.iterations);
         // Excess over the first solve: what the factorization's staleness costs (a
         // fresh one would not do better than the first solve after it did).
@@ -201,6 +304,9 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
         }
       }
       if (!solved) {
+        if (!assembled) assemble();
+        const auto t_factor = Clock::now();
+        ++times_.factorizations;
         try {
           linear_.factorize(jacobian_);
         } catch (const NumericalError&) {
@@ -213,6 +319,7 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
           linear_.factorize(jacobian_);
           ++report.regularized;
         }
+        times_.factorize += std::chrono::duration<double>(Clock::now() - t_factor).count();
         factorized_values_ = jacobian_.val;
         krylov_excess_ = 0;
         krylov_first_ = 0;
@@ -222,6 +329,7 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
         factorized_version_ = system.jacobian_version();
         since_factorization = 0;
         ++report.factorizations;
+        Timed ts(times_.solve, times_.solves);
         linear_.solve(r_trial_, dx_);
         report.linear_iterations += linear_.stats().iterations;
       }
@@ -240,6 +348,7 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
     const int max_halvings = options_.line_search ? 8 : 0;
     for (int h = 0;; ++h) {
       for (Index i = 0; i < n; ++i) x_trial_[i] = x[i] + alpha * dx_[i];
+      Timed tm(times_.residual, times_.residuals);
       system.residual(x_trial_, r_trial_);
       trial_norm = free_norm(r_trial_, constrained);
       if ((std::isfinite(trial_norm) && trial_norm <= (1.0 - 1e-4 * alpha) * norm) ||

@@ -67,6 +67,11 @@ struct NewtonOptions {
   /// krylov: a solve that needed more preconditioner applications than this makes the
   /// next iteration refactorize (deterministic: counts, not timings).
   int refactorize_after = 20;
+  /// krylov: GMRES multiplies by the Jacobian matrix-free (a directional difference of the
+  /// residual: one residual per product) instead of assembling it, when the forcing term is
+  /// at least 1e-6 (a start near the target: the predictor's); the tangent is assembled
+  /// to refactorize and for tighter solves.
+  bool matrix_free = true;
   /// krylov: GMRES gives up (and Newton refactorizes at once) after this many.
   int krylov_max_iterations = 60;
   /// krylov: GMRES applications beyond the first solve's (the staleness cost) between
@@ -89,6 +94,7 @@ struct NewtonReport {
   double initial_residual = 0.0;
   double final_residual = 0.0;
   bool roundoff = false;          ///< converged by NewtonOptions::roundoff_rtol
+  bool predicted = false;         ///< started from the guess (residuals[0] is |R(guess)|)
   std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first
   std::string failure;            ///< why it failed (empty when converged)
   Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure
@@ -119,6 +125,17 @@ struct NewtonState {
   std::vector<double> values;  ///< [nnz of the pattern] the factorized matrix
 };
 
+/// Where a Newton's wall time went, summed over all its solves (seconds and counts; for
+/// the run log and the benchmarks, never for decisions: timings are not deterministic).
+struct NewtonTimes {
+  double residual = 0.0, jacobian = 0.0, factorize = 0.0, solve = 0.0, krylov = 0.0;
+  long residuals = 0, jacobians = 0, factorizations = 0, solves = 0, krylov_iterations = 0;
+  NewtonTimes& operator+=(const NewtonTimes& o);
+  double total() const { return residual + jacobian + factorize + solve + krylov; }
+  /// "residual 1.23 s (40), tangent 0.50 s (20), factorize ..., GMRES 0.80 s (60 it.)".
+  std::string describe() const;
+};
+
 /// Newton with an exact Jacobian, optional line search and factorization reuse. The
 /// linear solver's symbolic analysis is done once per pattern and kept.
 class Newton {
@@ -129,6 +146,10 @@ class Newton {
   /// not changed). Never throws on divergence: the report says what happened. Linear
   /// solver failures (singular, not SPD) are reported the same way.
   NewtonReport solve(NonlinearSystem& system, std::span<double> x);
+  /// The same from the better of x and `guess` (a predictor, solver::Extrapolator): the
+  /// tolerance stays relative to |R(x)|, and Newton starts from the guess (its constrained
+  /// entries replaced by x's) only when |R(guess)| < |R(x)|. An empty guess is solve(x).
+  NewtonReport solve(NonlinearSystem& system, std::span<double> x, std::span<const double> guess);
 
   /// Forget the current factorization (next solve refactorizes), e.g. at checkpoints.
   void invalidate() {
@@ -143,6 +164,10 @@ class Newton {
   /// empty state is invalidate(). ppm::NumericalError if the values do not fit.
   void restore(NonlinearSystem& system, const NewtonState& state);
   const NewtonOptions& options() const { return options_; }
+  /// Wall time by kind since construction (plus what add_times() carried over).
+  const NewtonTimes& times() const { return times_; }
+  /// Carry a replaced Newton's times over (a fresh Newton for a new pattern).
+  void add_times(const NewtonTimes& t) { times_ += t; }
   void set_options(const NewtonOptions& o) { options_ = o; }
 
  private:
@@ -160,7 +185,9 @@ class Newton {
   int krylov_excess_ = 0;  // GMRES applications beyond the first solve's, on the kept one
   int krylov_first_ = 0;   // applications of the first GMRES solve on it (0: none yet)
   linalg::PreconditionedGmres gmres_;
+  NewtonTimes times_;
   std::vector<double> r_, dx_, x_trial_, r_trial_;
+  std::vector<double> x_fd_, r_fd_;  // the matrix-free product's perturbed state and residual
 };
 
 /// Euclidean norm over unconstrained dofs; NaN if any entry is not finite.

@@ -35,6 +35,19 @@ run() {  # run NAME THREADS: wall seconds per step after the first (set-up exclu
 }
 run optimized "$threads"
 run baseline 1
+# Ablation (PPM_EX1_ABLATION=1): the optimized run without the predictor, and without the
+# predictor and the matrix-free GMRES (the session-8 settings), same threads and steps.
+if [ "${PPM_EX1_ABLATION:-0}" = 1 ]; then
+  "$bin/ppm-study" override "$out/optimized.yaml" -o "$out/no_predictor.yaml" \
+    --set "solver={newton: {rtol: 1.0e-6, max_iterations: 25, predictor: none}, linear: umfpack}"
+  "$bin/ppm-study" override "$out/optimized.yaml" -o "$out/assembled.yaml" \
+    --set "solver={newton: {rtol: 1.0e-6, max_iterations: 25, predictor: none}, linear: umfpack, factorization: {matrix_free: false}}"
+  run no_predictor "$threads"
+  run assembled "$threads"
+  for v in no_predictor assembled; do
+    awk -v name="$v" 'NR>1{s+=$1; n++} END{printf "ablation %s: %.3f s per later step (%d steps)\n", name, s/n, n}' "$out/$v.steps"
+  done
+fi
 stats() {  # first-step seconds, mean of the rest
   awk 'NR==1{f=$1} NR>1{s+=$1; n++} END{printf "%.3f %.3f %d\n", f, (n ? s/n : f), NR}' "$1"
 }

@@ -504,7 +504,8 @@ std::string unsaturated_scene(const std::string& split) {
                                "  - {set: top, displacement: {y: \"-2.0e-5*t\"}, water_flux: "
                                "2.0}\n"
                                "time: {end: 4, step: 1}\n"
-                               "solver: {newton: {rtol: 1.0e-12, max_iterations: 30}}\n");
+                               "solver: {newton: {rtol: 1.0e-12, max_iterations: 30, "
+                               "predictor: none}}\n");  // the nonlinear stage iterates
 }
 
 TEST(Parallel, UnsaturatedCoupledMatchesSerial) {
@@ -907,6 +908,11 @@ TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
        "step 5 failed after 2 cut-backs (smallest dt = 0.25): mechanical Newton at t = 4.25 "
        "(dt = 0.25): ",
        "no convergence in 3 iterations"}};
+  // After cut-backs the distributed restart is compared with the serial one, whose Newton
+  // (Krylov reuse, inexact solves) leaves different sub-tolerance errors: from a step that
+  // converged at its predicted state (residual just under the target) the next prediction
+  // can land on either side of the target, so the iteration counts would differ. Those
+  // runs do without the predictor; the others compare distributed runs with themselves.
   auto scene_text = [](const std::string& load, int iterations, int cutbacks) {
     return test::plate_scene(
         0.02, 0.02, 0.001, "", test::elastic_material("ordinary_elastic"),
@@ -915,6 +921,7 @@ TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
         "  - {set: top, displacement: {x: \"1.0e-7*t\", y: \"" +
             load + "\"}}\ntime: {end: 6, step: 1, max_cutbacks: " + std::to_string(cutbacks) +
             "}\nsolver: {newton: {rtol: 1.0e-10, max_iterations: " + std::to_string(iterations) +
+            (cutbacks > 0 ? ", predictor: none" : "") +
             "}, threads: 1}\noutput: {every: 1, checkpoint_minutes: 0}\n");
   };
   const std::string dir =

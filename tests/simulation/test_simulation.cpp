@@ -41,9 +41,47 @@ TEST(Simulation, ExternalWorkEqualsStoredEnergyWithoutBreakage) {
   const auto rt = sim.reaction("top"), rb = sim.reaction("bottom");
   EXPECT_GT(rt[1], 0.0);
   EXPECT_NEAR(rt[1] + rb[1], 0.0, 1e-8 * rt[1]);
-  // Linear scene: one factorization for the whole run, one Newton iteration per step.
+  // Linear scene: one factorization for the whole run and, with the (default) predictor,
+  // one Newton iteration: from step 2 on the extrapolated displacement of a linear ramp is
+  // the solution (its residual is round-off, below the absolute floor).
   EXPECT_EQ(summary.factorizations, 1);
-  EXPECT_EQ(summary.newton_iterations, 5);
+  EXPECT_EQ(summary.newton_iterations, 1);
+}
+
+// solver.newton.predictor: the same run without the predictor needs one iteration per step
+// and ends in the same state (to the Newton tolerance); a quadratic ramp, which the
+// linear predictor misses and the quadratic one extrapolates exactly from step 3 on.
+TEST(Simulation, PredictorSavesNewtonIterationsAndChangesNothingElse) {
+  auto run = [](const std::string& top, const std::string& predictor, RunSummary* summary) {
+    const auto scene = io::parse_scene_text(
+        plate_scene(0.06, 0.04, 0.002, "", elastic_material(),
+                    loading(top, 6, 1, "solver: {newton: {predictor: " + predictor + "}}\n")),
+        "predictor.yaml");
+    const auto model = build_model(scene);
+    Simulation sim(scene, model);
+    *summary = sim.run({});
+    const auto u = sim.displacement();
+    return std::make_pair(std::vector<double>(u.begin(), u.end()), sim.external_work());
+  };
+  RunSummary none, linear, quadratic;
+  const auto [u0, w0] = run("1.0e-6*t", "none", &none);
+  const auto [u1, w1] = run("1.0e-6*t", "linear", &linear);
+  EXPECT_EQ(none.newton_iterations, 6);
+  EXPECT_EQ(linear.newton_iterations, 1);
+  double scale = 0.0, diff = 0.0;
+  for (std::size_t i = 0; i < u0.size(); ++i) {
+    scale = std::max(scale, std::abs(u0[i]));
+    diff = std::max(diff, std::abs(u0[i] - u1[i]));
+  }
+  ASSERT_GT(scale, 5e-6);
+  EXPECT_LE(diff, 1e-9 * scale);
+  EXPECT_NEAR(w1, w0, 1e-9 * w0);
+  // u_top = 1e-7 t^2: linear extrapolation misses every step; quadratic is exact from
+  // step 3 (three states: t = 0, 1, 2).
+  run("1.0e-7*t*t", "linear", &linear);
+  run("1.0e-7*t*t", "quadratic", &quadratic);
+  EXPECT_EQ(linear.newton_iterations, 6);
+  EXPECT_EQ(quadratic.newton_iterations, 2);
 }
 
 TEST(Simulation, NoLoadChangeConvergesInZeroIterations) {

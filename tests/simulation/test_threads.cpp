@@ -5,9 +5,11 @@
 //    our kernels sum per point in CSR order with fixed-order reductions, so the whole
 //    run (Newton, bond breakage, energies, output, history) is bitwise identical;
 //  * BLAS following the thread count (the default): OpenBLAS's multithreaded blocks in
-//    the factorization round differently, so fields agree to 1e-10 (relative to each
+//    the factorization round differently, so fields agree to 1e-9 (relative to each
 //    field's largest value) and the broken-bond sets, step counts and Newton counts
-//    are identical.
+//    are identical. (The mechanical GMRES's matrix-free product differences the residual
+//    at sqrt(eps) steps, which turns the preconditioner's rounding into 1e-10-level field
+//    differences, 2.2e-10 measured; the Jacobian assembled, 1e-10 held.)
 #include <gtest/gtest.h>
 
 #ifdef _OPENMP
@@ -101,13 +103,13 @@ double relative_difference(const std::vector<double>& a, const std::vector<doubl
 }
 
 /// Compares run a (1 thread) with run b (2 threads). bitwise: every number equal;
-/// otherwise fields, energies and history agree to 1e-10 relative, broken flags and
+/// otherwise fields, energies and history agree to 1e-9 relative, broken flags and
 /// step/Newton counts exactly.
 void expect_equal_runs(const std::string& name, bool saturated, const RunSummary& s1,
                        const std::string& path1, const RunSummary& s2, const std::string& path2,
                        bool bitwise) {
-  SCOPED_TRACE(name + (bitwise ? ": BLAS pinned, bitwise" : ": threaded BLAS, 1e-10"));
-  constexpr double tol = 1e-10;
+  SCOPED_TRACE(name + (bitwise ? ": BLAS pinned, bitwise" : ": threaded BLAS, 1e-9"));
+  constexpr double tol = 1e-9;
   // The scene must exercise breakage, or the comparison proves little.
   ASSERT_GT(s1.broken_bonds, 50) << "the plate must crack";
   EXPECT_EQ(s1.broken_bonds, s2.broken_bonds);

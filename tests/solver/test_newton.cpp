@@ -345,5 +345,105 @@ TEST(Newton, RoundoffFloorIsAcceptedOnlyWhenAskedAndOnlyAfterTheReduction) {
   EXPECT_FALSE(rep.converged);
 }
 
+// solver.newton.predictor's start: a guess that is the solution converges in zero
+// iterations with the tolerance still relative to the plain start; a worse guess is
+// ignored (the same iterates as without it).
+TEST(Newton, GuessIsTakenOnlyWhenItLowersTheResidual) {
+  Chain sys(30, 1.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-10;
+  Newton newton(o, *lin);
+  std::vector<double> x1(30, 0.0);
+  ASSERT_TRUE(newton.solve(sys, x1).converged);
+  // Load doubled: the exact solution is 2 x1 (linear chain).
+  sys.f_ = 2.0;
+  std::vector<double> guess(30), x = x1;
+  for (Index i = 0; i < 30; ++i) guess[i] = 2.0 * x1[i];
+  std::vector<double> r(30);
+  sys.residual(x1, r);
+  const double plain = free_norm(r, sys.constrained());
+  auto rep = newton.solve(sys, x, guess);
+  ASSERT_TRUE(rep.converged);
+  EXPECT_TRUE(rep.predicted);
+  EXPECT_EQ(rep.iterations, 0);
+  EXPECT_DOUBLE_EQ(rep.initial_residual, plain);
+  EXPECT_LT(rep.residuals[0], 1e-10 * plain);
+  for (Index i = 0; i < 30; ++i) EXPECT_EQ(x[i], guess[i]);
+  // A guess farther off than the plain start: ignored.
+  std::vector<double> y = x1, z = x1;
+  for (Index i = 0; i < 30; ++i) guess[i] = -10.0 * x1[i];
+  sys.f_ = 2.5;
+  const auto with = newton.solve(sys, y, guess);
+  const auto without = newton.solve(sys, z);
+  ASSERT_TRUE(with.converged && without.converged);
+  EXPECT_FALSE(with.predicted);
+  EXPECT_EQ(with.iterations, without.iterations);
+  for (Index i = 0; i < 30; ++i) EXPECT_EQ(y[i], z[i]);
+}
+
+// Krylov reuse, matrix-free (the default): from a start near the solution (forcing term
+// >= 1e-6) GMRES multiplies by directional differences of the residual and the tangent
+// is not assembled; the converged state equals exact Newton's to the tolerance. Off, the
+// same solve assembles it.
+TEST(Newton, MatrixFreeKrylovSolvesWithoutAssemblingTheTangent) {
+  // The solution at the second load (exact Newton), perturbed by 1e-4: the start.
+  std::vector<double> ref(40, 0.0);
+  {
+    Chain sys(40, 1.0, 5.0, 0.72);
+    auto lin = linalg::make_linear_solver(cholmod());
+    NewtonOptions o;
+    o.rtol = 1e-13;
+    o.reuse = FactorizationReuse::exact;
+    Newton exact(o, *lin);
+    ASSERT_TRUE(exact.solve(sys, ref).converged);
+  }
+  auto run = [&ref](bool matrix_free, std::vector<double>& x, NewtonReport& second,
+                    long& tangents) {
+    Chain sys(40, 1.0, 5.0, 0.7);
+    auto lin = linalg::make_linear_solver(cholmod());
+    NewtonOptions o;
+    o.rtol = 1e-6;
+    o.krylov_budget = 1000;
+    o.matrix_free = matrix_free;
+    Newton newton(o, *lin);
+    x.assign(40, 0.0);
+    EXPECT_TRUE(newton.solve(sys, x).converged);  // factorizes
+    const long before = newton.times().jacobians;
+    // A slightly larger load, from a start close to its solution: a forcing term of
+    // 0.1 target / |R| well above 1e-6.
+    sys.f_ = 0.72;
+    std::vector<double> guess(ref);
+    for (std::size_t i = 0; i < guess.size(); ++i)
+      guess[i] *= 1.0 + 1e-4 * std::sin(static_cast<double>(i));
+    second = newton.solve(sys, x, guess);
+    tangents = newton.times().jacobians - before;
+  };
+  std::vector<double> xf, xa;
+  NewtonReport rf, ra;
+  long tf = -1, ta = -1;
+  run(true, xf, rf, tf);
+  run(false, xa, ra, ta);
+  ASSERT_TRUE(rf.converged) << rf.failure;
+  ASSERT_TRUE(ra.converged) << ra.failure;
+  EXPECT_TRUE(rf.predicted);
+  EXPECT_GE(rf.iterations, 1);
+  EXPECT_EQ(rf.factorizations, 0);
+  EXPECT_EQ(rf.krylov_solves, rf.iterations);
+  EXPECT_EQ(tf, 0) << "matrix-free: no tangent assembly";
+  EXPECT_EQ(ta, ra.iterations) << "assembled: one tangent per iteration";
+  // Both converged to rtol 1e-6 of |R_0|: each within 1e-6 of the exact solution (the
+  // start was 1e-4 off).
+  double scale = 0.0, df = 0.0, da = 0.0;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    scale = std::max(scale, std::abs(ref[i]));
+    df = std::max(df, std::abs(xf[i] - ref[i]));
+    da = std::max(da, std::abs(xa[i] - ref[i]));
+  }
+  EXPECT_GT(scale, 0.1);
+  EXPECT_LT(df, 1e-6 * scale);
+  EXPECT_LT(da, 1e-6 * scale);
+}
+
 }  // namespace
 }  // namespace ppm::solver
