@@ -6,8 +6,12 @@
 //            d = 1 mm, horizon 3.05 d, 1 and 2 threads, bonds/s, with the kernel's bytes and flops
 //            per bond.
 //   tangent dim n threads  tangent assembly, CHOLMOD analyze/factorize, solve times.
-//   step n threads  quasi-static 2D steps of a clamped, stretched elastic box through
-//            Simulation (the scene's solver: CHOLMOD, factorization reused): s/step.
+//   step n threads steps [linear] [predictor]  quasi-static 2D steps of a clamped,
+//            stretched elastic box through Simulation: s/step. linear: solver.linear (auto =
+//            CHOLMOD, factorization reused; pcg_bond for sizes a direct factor cannot hold);
+//            predictor: solver.newton.predictor (the default quadratic makes every step after
+//            the second converge at its predicted state on this linear ramp; none times the
+//            solve path).
 //   solver3d n threads  3D cracked correspondence block: CHOLMOD, Jacobi-CG, pcg_bond,
 //            matrix-free CG (plain and bond-preconditioned): iterations and times.
 // Every timing repeats until 0.4 s or 3 repetitions and keeps the minimum.
@@ -20,6 +24,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
+
+#include <sys/resource.h>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -267,12 +273,20 @@ json tangent(int dim, int n, int threads) {
           {"solve_s", solve_s}};
 }
 
+/// Peak resident memory of this process so far [GiB] (getrusage: ru_maxrss in KiB).
+double peak_rss_gib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / (1024.0 * 1024.0);
+}
+
 struct StepObserver : ppm::simulation::Observer {
   std::vector<ppm::simulation::StepReport> reports;
   void on_step(const ppm::simulation::StepReport& r, double) override { reports.push_back(r); }
 };
 
-json step(int n, int threads, int steps) {
+json step(int n, int threads, int steps, const std::string& linear,
+          const std::string& predictor) {
   // Clamped bottom, top pulled up linearly in time: a linear elastic quasi-static run
   // with no breakage. Time per step after the first (which analyzes and factorizes).
   const double w = n * 1e-3;
@@ -293,7 +307,8 @@ json step(int n, int threads, int steps) {
                      "time: {end: " +
                      std::to_string(steps) +
                      ", step: 1}\n"
-                     "solver: {newton: {rtol: 1.0e-8, max_iterations: 10}}\n";
+                     "solver: {newton: {rtol: 1.0e-8, max_iterations: 10, predictor: " +
+                     predictor + "}, linear: " + linear + "}\n";
   l->scene = ppm::io::parse_scene_text(yaml, "step.yaml");
   l->model = ppm::simulation::build_model(l->scene);
   auto t0 = Clock::now();
@@ -317,6 +332,9 @@ json step(int n, int threads, int steps) {
   return {{"n", n},
           {"points", l->model.points.size()},
           {"threads", threads},
+          {"linear", linear},
+          {"predictor", predictor},
+          {"peak_rss_gib", peak_rss_gib()},
           {"steps", obs.reports.size()},
           {"setup_s", setup_s},
           {"run_s", run_s},
@@ -477,7 +495,8 @@ int main(int argc, char** argv) {
   } else if (what == "tangent" && argc >= 5) {
     out = tangent(arg(2), arg(3), arg(4));
   } else if (what == "step" && argc >= 5) {
-    out = step(arg(2), arg(3), arg(4));
+    out = step(arg(2), arg(3), arg(4), argc > 5 ? argv[5] : "auto",
+               argc > 6 ? argv[6] : "quadratic");
   } else if (what == "solver3d" && argc >= 5) {
     out = solver3d(arg(2), arg(3), arg(4) != 0);
   } else {
