@@ -43,8 +43,10 @@ done
 for spec in "2 100" "2 224" "3 14"; do
   for t in 1 2; do emit tangent "$bench" tangent $spec $t; done
 done
+# The solve path's cost (predictor off: with it this linear ramp converges at the predicted
+# state from step 2 on and the step costs a few residuals).
 for n in ${PPM_BENCH_STEP:-100 141 200 283}; do
-  emit step "$bench" step "$n" 2 4
+  emit step "$bench" step "$n" 2 4 auto none
 done
 for spec in ${PPM_BENCH_SOLVER3D:-12:1 16:0}; do
   emit solver3d "$bench" solver3d "${spec%%:*}" 2 "${spec##*:}"
