@@ -34,7 +34,7 @@ class PreconditionedGmres {
                      std::span<double> x, double rtol, int max_iterations);
   /// The same with the matrix given as its product y = A x (a matrix-free Jacobian: a
   /// directional difference of the residual, solver::Newton).
-  using Operator = std::function<void(std::span<const double>, std::span<double>)>;
+  using Operator = LinearOperator;
   KrylovResult solve(const Operator& a, LinearSolver& m, std::span<const double> b,
                      std::span<double> x, double rtol, int max_iterations);
 

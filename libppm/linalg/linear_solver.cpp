@@ -7,6 +7,11 @@
 
 namespace ppm::linalg {
 
+void LinearSolver::solve_operator(const LinearOperator&, std::span<const std::uint8_t>, double,
+                                  std::span<const double>, std::span<double>, double) {
+  throw NumericalError(name() + ": needs the assembled matrix (no matrix-free solve)");
+}
+
 std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& options) {
   if (!(options.rtol > 0.0 && options.rtol < 1.0))
     throw InputError("",

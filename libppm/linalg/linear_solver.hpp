@@ -2,6 +2,8 @@
 // Only linear_solver_suitesparse.cpp includes SuiteSparse.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -22,6 +24,9 @@ enum class LinearSolverKind {
 };
 
 enum class Preconditioner { jacobi, ilu };
+
+/// y = A x for a matrix given only by its product (both of length n).
+using LinearOperator = std::function<void(std::span<const double> x, std::span<double> y)>;
 
 struct LinearSolverOptions {
   LinearSolverKind kind = LinearSolverKind::cholmod;
@@ -60,6 +65,17 @@ class LinearSolver {
   /// x = M^-1 b with the factorization as it is, without iterative refinement: the
   /// preconditioner application of linalg/krylov.hpp (the Krylov method corrects).
   virtual void apply_inverse(std::span<const double> b, std::span<double> x) { solve(b, x); }
+  /// True for the solvers that can solve with a matrix given only by its product
+  /// (pcg_bond: CG needs A x, the preconditioner is its own matrix): solve_operator().
+  virtual bool solves_operators() const { return false; }
+  /// Solves A x = b with A given by `apply`, to ||b - A x|| <= rtol ||b||. The rows
+  /// flagged in `eliminated` are Dirichlet rows as linalg::apply_dirichlet leaves them
+  /// (A's row and column zero but the diagonal `diag`); apply must honour that. Analyze
+  /// and factorize are not needed. ppm::NumericalError when it does not converge, or for
+  /// a solver without solves_operators().
+  virtual void solve_operator(const LinearOperator& apply, std::span<const std::uint8_t> eliminated,
+                              double diag, std::span<const double> b, std::span<double> x,
+                              double rtol);
 };
 
 std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& options);

@@ -203,20 +203,54 @@ void BondPreconditionedCg::solve(std::span<const double> b, std::span<double> x)
   if (!factorized_) throw NumericalError("pcg_bond: solve called without a valid factorization");
   if (static_cast<Index>(b.size()) != a_.rows || static_cast<Index>(x.size()) != a_.rows)
     throw NumericalError("pcg_bond: right-hand side or solution has the wrong size");
+  const int nt = std::max(1, options_.threads);
+  run_pcg([&](std::span<const double> in,
+              std::span<double> out) { multiply_threaded(a_, in, out, nt); },
+          b, x, options_.rtol);
+}
+
+void BondPreconditionedCg::solve_operator(const LinearOperator& apply,
+                                          std::span<const std::uint8_t> eliminated, double diag,
+                                          std::span<const double> b, std::span<double> x,
+                                          double rtol) {
+  detail::ScopedTimer timer(stats_.solve_seconds);
+  const Index n = p_given_.rows;
+  if (n <= 0)
+    throw NumericalError(
+        "pcg_bond: no preconditioner matrix (call set_preconditioner_matrix with the bond "
+        "stiffness first)");
+  if (static_cast<Index>(b.size()) != n || static_cast<Index>(x.size()) != n ||
+      static_cast<Index>(eliminated.size()) != n)
+    throw NumericalError(
+        "pcg_bond: right-hand side, solution or Dirichlet flags of the wrong size");
+  // The Dirichlet rows as factorize() reads them off an assembled A.
+  bool changed = static_cast<Index>(eliminated_.size()) != n;
+  eliminated_.resize(static_cast<std::size_t>(n), 0);
+  eliminated_diag_.resize(static_cast<std::size_t>(n), 0.0);
+  for (Index r = 0; r < n; ++r) {
+    const std::uint8_t e = eliminated[r] ? 1 : 0;
+    const double d = e ? diag : 0.0;
+    if (e != eliminated_[r] || d != eliminated_diag_[r]) changed = true;
+    eliminated_[r] = e;
+    eliminated_diag_[r] = d;
+  }
+  if (changed || p_dirty_) refresh_preconditioner();
+  run_pcg(apply, b, x, rtol);
+}
+
+void BondPreconditionedCg::run_pcg(const LinearOperator& apply, std::span<const double> b,
+                                   std::span<double> x, double rtol) {
   std::vector<double> rhs(b.begin(), b.end());  // b may alias x
   const int nt = std::max(1, options_.threads);
   const PcgResult res = preconditioned_cg(
-      [&](std::span<const double> in, std::span<double> out) {
-        multiply_threaded(a_, in, out, nt);
-      },
-      [&](std::span<const double> in, std::span<double> out) { factor_->solve(in, out); }, rhs, x,
-      options_.rtol, options_.max_iterations, nt);
+      apply, [&](std::span<const double> in, std::span<double> out) { factor_->solve(in, out); },
+      rhs, x, rtol, options_.max_iterations, nt);
   stats_.iterations = res.iterations;
   stats_.residual = res.residual;
   if (!res.converged) {
     std::ostringstream msg;
     msg << "pcg_bond: no convergence after " << res.iterations << " iterations (relative residual "
-        << res.residual << ", rtol " << options_.rtol << ")";
+        << res.residual << ", rtol " << rtol << ")";
     throw NumericalError(msg.str());
   }
 }

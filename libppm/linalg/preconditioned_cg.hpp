@@ -18,9 +18,6 @@
 
 namespace ppm::linalg {
 
-/// y = Op(x), both of length n.
-using LinearOperator = std::function<void(std::span<const double> x, std::span<double> y)>;
-
 struct PcgResult {
   int iterations = 0;
   double residual = 0.0;  ///< final ||b - A x|| / ||b|| (recursive residual)
@@ -60,11 +57,19 @@ class BondPreconditionedCg final : public LinearSolver {
   void analyze(const CsrMatrix& a) override;
   void factorize(const CsrMatrix& a) override;
   void solve(std::span<const double> b, std::span<double> x) override;
+  /// Matrix-free: PCG on `apply` with P's Dirichlet rows set from `eliminated` (diagonal
+  /// `diag`); P is refactorized only when it was replaced or that row set changed.
+  bool solves_operators() const override { return true; }
+  void solve_operator(const LinearOperator& apply, std::span<const std::uint8_t> eliminated,
+                      double diag, std::span<const double> b, std::span<double> x,
+                      double rtol) override;
   const LinearSolveStats& stats() const override { return stats_; }
   std::string name() const override { return "pcg_bond"; }
 
  private:
   void refresh_preconditioner();
+  void run_pcg(const LinearOperator& apply, std::span<const double> b, std::span<double> x,
+               double rtol);
 
   LinearSolverOptions options_;
   CsrMatrix a_;

@@ -71,15 +71,21 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
     const double stencil2 =
         static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
     const double nnz = n * stencil2 * dim * dim;
-    e.tangent_nonzeros = static_cast<Index>(std::min(nnz, 9.0e18));
-    e.tangent_bytes = nnz * (16.0 * 2.5 + 8.0);
+    // pcg_bond factors the bond stiffness (the delta stencil) instead, held twice (given and
+    // with the Dirichlet rows) plus CHOLMOD's triangle; matrix-free it assembles no tangent.
+    const bool pcg = scene.solver.linear == io::LinearSolverChoice::pcg_bond;
+    const bool operator_only = pcg && scene.solver.matrix_free;
+    const double nnz_p = n * (family + 1) * dim * dim;
+    e.tangent_nonzeros = static_cast<Index>(std::min(operator_only ? nnz_p : nnz, 9.0e18));
+    e.tangent_bytes =
+        (operator_only ? 0.0 : nnz * (16.0 * 2.5 + 8.0)) + (pcg ? nnz_p * 16.0 * 2.5 : 0.0);
     // Direct factor: nested-dissection fill of a lattice graph, nnz(L) ~ c * n_dof *
     // stencil * log2(n_dof) in 2D and ~ n_dof^(4/3) * stencil in 3D (measured ratios on
     // our 2D lattices are 3-6x nnz(A)/2).
     const double ndof = n * dim;
     const double fill = dim == 2 ? 0.5 * std::log2(std::max(ndof, 2.0))
                                  : std::pow(std::max(ndof, 1.0), 1.0 / 3.0) / 4.0;
-    e.factor_bytes = 0.5 * nnz * std::max(fill, 1.0) * 8.0;
+    e.factor_bytes = 0.5 * (pcg ? nnz_p : nnz) * std::max(fill, 1.0) * 8.0;
   }
   return e;
 }

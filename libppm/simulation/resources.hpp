@@ -12,7 +12,8 @@ namespace ppm::simulation {
 struct MemoryEstimate {
   Index points = 0;
   Index bonds = 0;             ///< family entries (directed bonds)
-  Index tangent_nonzeros = 0;  ///< mechanical tangent (2 delta stencil), 0 without it
+  Index tangent_nonzeros = 0;  ///< mechanical tangent (2 delta stencil; matrix-free pcg_bond:
+                               ///< its delta-stencil preconditioner), 0 without it
   double family_bytes = 0;     ///< CSR + per-bond state
   double tangent_bytes = 0;    ///< pattern + values, all copies the solver keeps
   double factor_bytes = 0;     ///< sparse direct factor (fill-in model, see .cpp)

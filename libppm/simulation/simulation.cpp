@@ -56,7 +56,6 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   MechanicalSystem(physics::Mechanics& mech, std::span<const double> mass, bool inertia,
                    bool depends_on_x)
       : mech_(mech), mass_(mass), inertia_(inertia), depends_on_x_(depends_on_x) {
-    pattern_ = mech.tangent_pattern();
     constrained_.assign(mech.num_dofs(), 0);
   }
   Index size() const override { return mech_.num_dofs(); }
@@ -81,7 +80,11 @@ class MechanicalSystem final : public solver::NonlinearSystem {
       }
     }
   }
-  const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  /// Built on first use: a matrix-free pcg_bond run never needs the 2 delta pattern.
+  const linalg::CsrMatrix& pattern() const override {
+    if (pattern_.rows == 0 && mech_.num_dofs() > 0) pattern_ = mech_.tangent_pattern();
+    return pattern_;
+  }
   std::uint64_t jacobian_version() const override { return version_; }
   bool jacobian_depends_on_x() const override { return depends_on_x_ || water_nonlinear_; }
   /// The water load as a function of the trial displacement (undrained predictor).
@@ -126,7 +129,7 @@ class MechanicalSystem final : public solver::NonlinearSystem {
   bool inertia_;
   bool depends_on_x_;
   physics::WaterLoad water_{};
-  linalg::CsrMatrix pattern_;
+  mutable linalg::CsrMatrix pattern_;
   std::vector<std::uint8_t> constrained_;
   std::uint64_t version_ = 1;
   double diag_ = 1.0;
@@ -442,8 +445,11 @@ struct Simulation::Impl {
         }
       }
     }
-    // Diagonal for eliminated rows: the mean diagonal of the tangent at u = 0.
-    if (!rigid) {
+    // Diagonal for eliminated rows: the mean diagonal of the tangent at u = 0 (with a
+    // matrix-free pcg_bond, which never assembles the tangent, of the bond stiffness below).
+    const bool operator_mechanics =
+        s.solver.linear == io::LinearSolverChoice::pcg_bond && s.solver.matrix_free;
+    if (!rigid && !operator_mechanics) {
       linalg::CsrMatrix k = mech->tangent_pattern();
       mech->tangent(u, physics::WaterLoad{}, k);
       double s_diag = 0.0;
@@ -498,6 +504,12 @@ struct Simulation::Impl {
       }
       bond_k = physics::bond_stiffness_pattern(m.points, m.family);
       update_preconditioner();
+      if (operator_mechanics) {
+        double s_diag = 0.0;
+        for (Index i = 0; i < bond_k.rows; ++i) s_diag += std::abs(bond_k.val[bond_k.find(i, i)]);
+        system->set_diagonal(
+            bond_k.rows > 0 && s_diag > 0 ? s_diag / static_cast<double>(bond_k.rows) : 1.0);
+      }
     }
     solver::NewtonOptions no;
     no.rtol = s.solver.rtol;

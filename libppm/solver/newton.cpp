@@ -40,7 +40,7 @@ std::string NewtonTimes::describe() const {
   std::ostringstream os;
   os << std::fixed << std::setprecision(2) << "residual " << residual << " s (" << residuals
      << "), tangent " << jacobian << " s (" << jacobians << "), factorize " << factorize << " s ("
-     << factorizations << "), direct solves " << solve << " s (" << solves << "), GMRES " << krylov
+     << factorizations << "), direct solves " << solve << " s (" << solves << "), Krylov " << krylov
      << " s (" << krylov_iterations << " it.)";
   return os.str();
 }
@@ -155,7 +155,10 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
   dx_.assign(n, 0.0);
   x_trial_.assign(n, 0.0);
   r_trial_.assign(n, 0.0);
-  if (!analyzed_ || jacobian_.rows != n) {
+  // Matrix-free with a solver that takes operators (pcg_bond): the tangent is never
+  // assembled, nor its pattern built.
+  const bool operator_solve = options_.matrix_free && linear_.solves_operators();
+  if (!operator_solve && (!analyzed_ || jacobian_.rows != n)) {
     jacobian_ = system.pattern();
     linear_.analyze(jacobian_);
     analyzed_ = true;
@@ -237,14 +240,6 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
         linalg::apply_dirichlet(jacobian_, constrained, system.dirichlet_diagonal());
         assembled = true;
       };
-      if (current) {
-        Timed tm(times_.solve, times_.solves);
-        linear_.solve(r_trial_, dx_);
-        report.linear_iterations += linear_.stats().iterations;
-        solved = true;
-      } else if (!matrix_free) {
-        assemble();
-      }
       // The matrix-free Jacobian: J v = (R(x + h v) - R(x)) / h on the free rows (one
       // residual per product, no assembly), the Dirichlet rows' diagonal on the others, as
       // linalg::apply_dirichlet leaves the assembled one. h: sqrt(eps) (1 + |x|) / |v|.
@@ -267,6 +262,25 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
         for (Index i = 0; i < n; ++i)
           out[i] = constrained[i] ? diag * v[i] : (r_fd_[i] - r_[i]) / h;
       };
+      if (operator_solve) {
+        // CG on the differences to the forcing term, floored at 1e-6 (what a difference
+        // can meet): a tight Newton target takes one more iteration instead.
+        x_fd_.resize(n);
+        r_fd_.resize(n);
+        long calls = 0;
+        Timed tm(times_.krylov, calls);
+        linear_.solve_operator(jv, constrained, diag, r_trial_, dx_, std::max(eta, 1e-6));
+        report.linear_iterations += linear_.stats().iterations;
+        times_.krylov_iterations += linear_.stats().iterations;
+        solved = true;
+      } else if (current) {
+        Timed tm(times_.solve, times_.solves);
+        linear_.solve(r_trial_, dx_);
+        report.linear_iterations += linear_.stats().iterations;
+        solved = true;
+      } else if (!matrix_free) {
+        assemble();
+      }
       if (!solved && krylov) {
         linalg::KrylovResult kr;
         long krylov_calls = 0;

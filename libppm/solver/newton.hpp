@@ -132,7 +132,8 @@ struct NewtonTimes {
   long residuals = 0, jacobians = 0, factorizations = 0, solves = 0, krylov_iterations = 0;
   NewtonTimes& operator+=(const NewtonTimes& o);
   double total() const { return residual + jacobian + factorize + solve + krylov; }
-  /// "residual 1.23 s (40), tangent 0.50 s (20), factorize ..., GMRES 0.80 s (60 it.)".
+  /// "residual 1.23 s (40), tangent 0.50 s (20), factorize ..., Krylov 0.80 s (60 it.)"
+  /// (Krylov: GMRES on a kept factorization, or matrix-free CG).
   std::string describe() const;
 };
 

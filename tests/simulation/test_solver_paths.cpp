@@ -1,6 +1,8 @@
 // Solver paths of the mechanical stage (issue 8): the bond-preconditioned CG (pcg_bond)
 // gives the direct solver's answer on a small cracked 3D correspondence block, with bonds
-// breaking (the preconditioner is rebuilt on the new bonds).
+// breaking (the preconditioner is rebuilt on the new bonds), both on the assembled tangent
+// and matrix-free (solver.factorization.matrix_free, the default: CG multiplies by
+// directional differences of the residual and no tangent is ever assembled).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,12 +11,13 @@
 #include <string>
 
 #include "simulation/model_builder.hpp"
+#include "simulation/resources.hpp"
 #include "simulation/simulation.hpp"
 
 namespace ppm::simulation {
 namespace {
 
-std::string block_scene(const std::string& linear) {
+std::string block_scene(const std::string& linear, bool matrix_free) {
   std::ostringstream os;
   os << "ppm: 1\ndimension: 3\ngeometry:\n"
      << "  domain: {box: {min: [0, 0, 0], max: [0.008, 0.008, 0.008]}}\n"
@@ -29,34 +32,64 @@ std::string block_scene(const std::string& linear) {
      << "  - {set: bottom, displacement: {x: 0, y: 0, z: 0}}\n"
      << "  - {set: top, displacement: {x: 0, y: '4.0e-6*t', z: 0}}\n"
      << "time: {end: 3, step: 1}\n"
-     << "solver: {newton: {rtol: 1.0e-10}, linear: " << linear << ", linear_rtol: 1.0e-12}\n";
+     << "solver: {newton: {rtol: 1.0e-10}, linear: " << linear
+     << ", linear_rtol: 1.0e-12, factorization: {matrix_free: " << (matrix_free ? "true" : "false")
+     << "}}\n";
   return os.str();
 }
 
 TEST(SolverPaths, BondPreconditionedCgMatchesCholmodWithBreakage) {
-  std::vector<double> u_direct, u_pcg;
-  Index broken_direct = 0, broken_pcg = 0;
-  for (const char* linear : {"cholmod", "pcg_bond"}) {
-    const auto scene = io::parse_scene_text(block_scene(linear), "block.yaml");
+  struct Run {
+    std::vector<double> u;
+    Index broken = 0;
+    long tangents = 0;
+  };
+  auto run = [](const char* linear, bool matrix_free) {
+    const auto scene = io::parse_scene_text(block_scene(linear, matrix_free), "block.yaml");
     const auto model = build_model(scene);
     Simulation sim(scene, model);
     const auto summary = sim.run({});
     EXPECT_EQ(summary.steps, 3);
     const auto u = sim.displacement();
-    (std::string(linear) == "cholmod" ? u_direct : u_pcg).assign(u.begin(), u.end());
-    (std::string(linear) == "cholmod" ? broken_direct : broken_pcg) = sim.broken_bond_count();
+    return Run{std::vector<double>(u.begin(), u.end()), sim.broken_bond_count(),
+               summary.mechanics_times.jacobians};
+  };
+  const Run direct = run("cholmod", true), pcg = run("pcg_bond", false),
+            free = run("pcg_bond", true);
+  EXPECT_GT(direct.broken, 0);
+  EXPECT_GT(pcg.tangents, 0);
+  EXPECT_EQ(free.tangents, 0) << "matrix-free pcg_bond assembles no tangent";
+  for (const Run* r : {&pcg, &free}) {
+    ASSERT_EQ(direct.u.size(), r->u.size());
+    double diff = 0.0, scale = 0.0;
+    for (std::size_t i = 0; i < direct.u.size(); ++i) {
+      diff = std::max(diff, std::abs(direct.u[i] - r->u[i]));
+      scale = std::max(scale, std::abs(direct.u[i]));
+    }
+    const char* what = r == &pcg ? "pcg_bond" : "pcg_bond matrix-free";
+    std::cout << "broken bonds: " << direct.broken << " (cholmod), " << r->broken << " (" << what
+              << "); max |u - u_direct| / max |u| = " << diff / scale << "\n";
+    EXPECT_EQ(direct.broken, r->broken) << what;
+    EXPECT_LT(diff, 1e-8 * scale) << what;
   }
-  ASSERT_EQ(u_direct.size(), u_pcg.size());
-  double diff = 0.0, scale = 0.0;
-  for (std::size_t i = 0; i < u_direct.size(); ++i) {
-    diff = std::max(diff, std::abs(u_direct[i] - u_pcg[i]));
-    scale = std::max(scale, std::abs(u_direct[i]));
-  }
-  std::cout << "broken bonds: " << broken_direct << " (cholmod), " << broken_pcg
-            << " (pcg_bond); max |u_pcg - u_direct| / max |u| = " << diff / scale << "\n";
-  EXPECT_GT(broken_direct, 0);
-  EXPECT_EQ(broken_direct, broken_pcg);
-  EXPECT_LT(diff, 1e-8 * scale);
+}
+
+// The memory estimate follows the solver: matrix-free pcg_bond holds no 2 delta tangent
+// and factors the delta-stencil bond stiffness, so a 3D block of 10^6 points at m = 3 needs
+// a fraction of what CHOLMOD on the assembled tangent would.
+TEST(SolverPaths, MemoryEstimateFollowsTheSolver) {
+  auto estimate = [](const char* linear, bool matrix_free) {
+    return estimate_memory(io::parse_scene_text(block_scene(linear, matrix_free), "block.yaml"),
+                           1000000);
+  };
+  const auto direct = estimate("cholmod", true), pcg = estimate("pcg_bond", false),
+             free = estimate("pcg_bond", true);
+  EXPECT_EQ(direct.family_bytes, free.family_bytes);
+  EXPECT_GT(direct.tangent_nonzeros, 20 * free.tangent_nonzeros / 4);  // 2 delta vs delta
+  EXPECT_LT(pcg.factor_bytes, direct.factor_bytes / 5.0);
+  EXPECT_EQ(pcg.factor_bytes, free.factor_bytes);
+  EXPECT_LT(free.tangent_bytes, pcg.tangent_bytes / 5.0);
+  EXPECT_LT(free.total_bytes(), direct.total_bytes() / 5.0);
 }
 
 }  // namespace
