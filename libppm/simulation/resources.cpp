@@ -15,11 +15,11 @@ std::string MemoryEstimate::describe() const {
   char buf[320];
   std::snprintf(buf, sizeof buf,
                 "%lld points, %lld bonds, %lld tangent nonzeros: families %.2f GiB + tangent "
-                "%.2f GiB + factorization %.2f GiB = %.2f GiB",
+                "%.2f GiB + factorization %.2f GiB = %.2f GiB%s",
                 static_cast<long long>(points), static_cast<long long>(bonds),
                 static_cast<long long>(tangent_nonzeros), family_bytes / 1073741824.0,
                 tangent_bytes / 1073741824.0, factor_bytes / 1073741824.0,
-                total_bytes() / 1073741824.0);
+                total_bytes() / 1073741824.0, pcg_bond ? " (mechanics: pcg_bond)" : "");
   return buf;
 }
 
@@ -43,7 +43,9 @@ Index estimate_point_count(const io::Scene& scene) {
   return static_cast<Index>(std::min(n + layers, 9.0e18));
 }
 
-MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
+namespace {
+
+MemoryEstimate estimate(const io::Scene& scene, Index points, bool pcg) {
   const int dim = scene.dimension;
   const double m = scene.geometry.horizon_ratio;
   MemoryEstimate e;
@@ -73,7 +75,6 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
     const double nnz = n * stencil2 * dim * dim;
     // pcg_bond factors the bond stiffness (the delta stencil) instead, held twice (given and
     // with the Dirichlet rows) plus CHOLMOD's triangle; matrix-free it assembles no tangent.
-    const bool pcg = scene.solver.linear == io::LinearSolverChoice::pcg_bond;
     const bool operator_only = pcg && scene.solver.matrix_free;
     const double nnz_p = n * (family + 1) * dim * dim;
     e.tangent_nonzeros = static_cast<Index>(std::min(operator_only ? nnz_p : nnz, 9.0e18));
@@ -87,7 +88,23 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
                                  : std::pow(std::max(ndof, 1.0), 1.0 / 3.0) / 4.0;
     e.factor_bytes = 0.5 * (pcg ? nnz_p : nnz) * std::max(fill, 1.0) * 8.0;
   }
+  e.pcg_bond = pcg;
   return e;
+}
+
+}  // namespace
+
+bool uses_pcg_bond(const io::Scene& scene, Index points) {
+  if (scene.solver.linear == io::LinearSolverChoice::pcg_bond) return true;
+  if (scene.solver.linear != io::LinearSolverChoice::automatic ||
+      scene.physics.fluid != io::FluidPhysics::none || scene.physics.rigid_skeleton)
+    return false;
+  const double mem = physical_memory_bytes();
+  return mem > 0 && estimate(scene, points, false).total_bytes() > 0.5 * mem;
+}
+
+MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {
+  return estimate(scene, points, uses_pcg_bond(scene, points));
 }
 
 double physical_memory_bytes() {

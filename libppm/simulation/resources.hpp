@@ -17,6 +17,7 @@ struct MemoryEstimate {
   double family_bytes = 0;     ///< CSR + per-bond state
   double tangent_bytes = 0;    ///< pattern + values, all copies the solver keeps
   double factor_bytes = 0;     ///< sparse direct factor (fill-in model, see .cpp)
+  bool pcg_bond = false;       ///< the mechanical stage uses pcg_bond (uses_pcg_bond())
   double total_bytes() const { return family_bytes + tangent_bytes + factor_bytes; }
   std::string describe() const;  ///< one line, in GiB
 };
@@ -25,8 +26,16 @@ struct MemoryEstimate {
 /// boundary layers), computed without building the lattice.
 Index estimate_point_count(const io::Scene& scene);
 
-/// Estimate for `points` points of the scene's lattice (interior families assumed full).
+/// Estimate for `points` points of the scene's lattice (interior families assumed full),
+/// with the mechanical linear solver the run will use (uses_pcg_bond()).
 MemoryEstimate estimate_memory(const io::Scene& scene, Index points);
+
+/// solver.linear: auto in a dry scene is CHOLMOD while its estimate (the 2 delta tangent and
+/// its factor) fits in half of this machine's memory, and pcg_bond beyond (matrix-free
+/// unless factorization.matrix_free is off): true when the run uses pcg_bond, chosen or so
+/// picked. Scenes with fluid keep the direct solvers under auto (the bond preconditioner
+/// lacks the undrained stiffness of their mechanical stage).
+bool uses_pcg_bond(const io::Scene& scene, Index points);
 
 /// Physical memory of this machine in bytes (0 if unknown).
 double physical_memory_bytes();

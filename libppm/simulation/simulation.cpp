@@ -16,6 +16,7 @@
 #include "physics/flow.hpp"
 #include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
+#include "simulation/resources.hpp"
 #include "simulation/scene_physics.hpp"
 #include "solver/newton.hpp"
 #include "solver/predictor.hpp"
@@ -447,8 +448,10 @@ struct Simulation::Impl {
     }
     // Diagonal for eliminated rows: the mean diagonal of the tangent at u = 0 (with a
     // matrix-free pcg_bond, which never assembles the tangent, of the bond stiffness below).
-    const bool operator_mechanics =
-        s.solver.linear == io::LinearSolverChoice::pcg_bond && s.solver.matrix_free;
+    // pcg_bond: chosen, or picked by auto for a dry scene whose direct factor would not fit
+    // (simulation/resources.hpp).
+    const bool pcg = !rigid && uses_pcg_bond(s, n_points);
+    const bool operator_mechanics = pcg && s.solver.matrix_free;
     if (!rigid && !operator_mechanics) {
       linalg::CsrMatrix k = mech->tangent_pattern();
       mech->tangent(u, physics::WaterLoad{}, k);
@@ -473,8 +476,9 @@ struct Simulation::Impl {
         (fracture || precut || nonlinear);
     switch (s.solver.linear) {
       case io::LinearSolverChoice::automatic:
-        lo.kind = coupled_nonsymmetric ? linalg::LinearSolverKind::umfpack
-                                       : linalg::LinearSolverKind::cholmod;
+        lo.kind = pcg                    ? linalg::LinearSolverKind::pcg_bond
+                  : coupled_nonsymmetric ? linalg::LinearSolverKind::umfpack
+                                         : linalg::LinearSolverKind::cholmod;
         break;
       case io::LinearSolverChoice::cholmod:
         lo.kind = linalg::LinearSolverKind::cholmod;

@@ -285,8 +285,7 @@ struct StepObserver : ppm::simulation::Observer {
   void on_step(const ppm::simulation::StepReport& r, double) override { reports.push_back(r); }
 };
 
-json step(int n, int threads, int steps, const std::string& linear,
-          const std::string& predictor) {
+json step(int n, int threads, int steps, const std::string& linear, const std::string& predictor) {
   // Clamped bottom, top pulled up linearly in time: a linear elastic quasi-static run
   // with no breakage. Time per step after the first (which analyzes and factorizes).
   const double w = n * 1e-3;
@@ -322,9 +321,10 @@ json step(int n, int threads, int steps, const std::string& linear,
   sim.run(ro);
   const double run_s = seconds_since(t0);
   double later = 0.0;
-  int newton = 0, fact = 0;
+  int newton = 0, fact = 0, linear_its = 0;
   for (std::size_t s = 1; s < obs.reports.size(); ++s) {
     later += obs.reports[s].wall_seconds;
+    linear_its += obs.reports[s].linear_iterations;
     newton += obs.reports[s].newton_iterations;
     fact += obs.reports[s].factorizations;
   }
@@ -342,6 +342,7 @@ json step(int n, int threads, int steps, const std::string& linear,
           {"factorizations_first_step", obs.reports.empty() ? 0 : obs.reports[0].factorizations},
           {"seconds_per_step", ns > 0 ? later / ns : 0.0},
           {"newton_per_step", ns > 0 ? newton / ns : 0.0},
+          {"linear_iterations_per_step", ns > 0 ? linear_its / ns : 0.0},
           {"factorizations_later_steps", fact}};
 }
 
@@ -495,8 +496,8 @@ int main(int argc, char** argv) {
   } else if (what == "tangent" && argc >= 5) {
     out = tangent(arg(2), arg(3), arg(4));
   } else if (what == "step" && argc >= 5) {
-    out = step(arg(2), arg(3), arg(4), argc > 5 ? argv[5] : "auto",
-               argc > 6 ? argv[6] : "quadratic");
+    out =
+        step(arg(2), arg(3), arg(4), argc > 5 ? argv[5] : "auto", argc > 6 ? argv[6] : "quadratic");
   } else if (what == "solver3d" && argc >= 5) {
     out = solver3d(arg(2), arg(3), arg(4) != 0);
   } else {

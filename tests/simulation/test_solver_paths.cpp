@@ -90,6 +90,15 @@ TEST(SolverPaths, MemoryEstimateFollowsTheSolver) {
   EXPECT_EQ(pcg.factor_bytes, free.factor_bytes);
   EXPECT_LT(free.tangent_bytes, pcg.tangent_bytes / 5.0);
   EXPECT_LT(free.total_bytes(), direct.total_bytes() / 5.0);
+  EXPECT_FALSE(direct.pcg_bond);
+  EXPECT_TRUE(free.pcg_bond);
+  // auto: CHOLMOD while the direct estimate fits in half the machine (a 1,000-point block
+  // on any machine), pcg_bond beyond (10^6 points at m = 3 need terabytes with CHOLMOD).
+  const auto small = io::parse_scene_text(block_scene("auto", true), "block.yaml");
+  EXPECT_FALSE(uses_pcg_bond(small, 1000));
+  EXPECT_TRUE(uses_pcg_bond(small, 1000000));
+  EXPECT_EQ(estimate_memory(small, 1000000).total_bytes(), free.total_bytes());
+  EXPECT_TRUE(estimate_memory(small, 1000000).describe().find("pcg_bond") != std::string::npos);
 }
 
 }  // namespace
