@@ -6,6 +6,10 @@
 # Measured 2026-12-22 (2 threads): m = 2 (2,160 points, 44 s): first breakage at 0.91
 # Delta_c, then the crack turns at the pre-crack tip instead of running (no steady window);
 # m = 3 (6,804 points, 3.1 GB): > 10 min (the LPS tangent is refactorized every iteration).
+# With linear: pcg_bond, matrix-free (session 9, same machine): m = 2 in 7.1 s, m = 3 in
+# 542 s at 0.82 GB; first breakage at 0.91 / 0.80 Delta_c, and at both m the crack leaves
+# the mid-plane band (tip on the line at 0.26 / 0.31 L when the load reaches 1.27 / 1.25
+# Delta_c): no steady window, no samples. The deflection is the open question, not the cost.
 set -euo pipefail
 build=${1:-build/release}
 export OMP_NUM_THREADS=${2:-2}

@@ -48,7 +48,8 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
 /// dim = 3: a slab of 2m + 1 layers, periodic in z (plane strain in the mean), with the
 /// pre-crack a plane through the thickness; `model` the material's model key.
 StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double end_margin = 0.0,
-                      int dim = 2, const std::string& model = "correspondence_elastic") {
+                      int dim = 2, const std::string& model = "correspondence_elastic",
+                      const std::string& linear = "auto") {
   const double d = 1.0e-3;
   const int rows = rows_per_m * m, cols = cols_per_row * rows;
   const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, row = 1.01 * d;
@@ -81,7 +82,8 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
       "boundary_conditions:\n  - {set: bottom, displacement: {x: 0, y: \"" + num(-delta_c / 2) +
       "*t\"" + (dim == 3 ? ", z: 0" : "") + "}}\n  - {set: top, displacement: {x: 0, y: \"" +
       num(delta_c / 2) + "*t\"" + (dim == 3 ? ", z: 0" : "") +
-      "}}\ntime: {end: 10, step: 1}\nsolver: {newton: {rtol: 1.0e-10}}\n";
+      "}}\ntime: {end: 10, step: 1}\nsolver: {newton: {rtol: 1.0e-10}, linear: " + linear +
+      "}\n";
   const auto t0 = std::chrono::steady_clock::now();
   SceneRun run(yaml, "strip.yaml");
   auto& sim = *run;
@@ -187,7 +189,9 @@ TEST(FractureEnergy, SteadyCrackGrowthM5) {
 // the suite: tests/bench/strip3d.sh runs it (and records what it measured).
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
   for (const int m : {2, 3}) {
-    const auto r = run_strip(m, 6, 3, 1.0, 3, "ordinary_elastic");
+    // pcg_bond (matrix-free): the LPS tangent at m = 3 (6,804 points) took 3.1 GB and was
+    // refactorized every Newton iteration with CHOLMOD.
+    const auto r = run_strip(m, 6, 3, 1.0, 3, "ordinary_elastic", "pcg_bond");
     std::cout << "3D ordinary strip m = " << m << ": " << r.points << " points, " << r.samples
               << " samples, D / (G_c da) = " << r.d_per_length / kGc
               << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
