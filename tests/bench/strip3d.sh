@@ -9,7 +9,11 @@
 # With linear: pcg_bond, matrix-free (session 9, same machine): m = 2 in 7.1 s, m = 3 in
 # 542 s at 0.82 GB; first breakage at 0.91 / 0.80 Delta_c, and at both m the crack leaves
 # the mid-plane band (tip on the line at 0.26 / 0.31 L when the load reaches 1.27 / 1.25
-# Delta_c): no steady window, no samples. The deflection is the open question, not the cost.
+# Delta_c): no steady window, no samples. The crack does not turn: it arrests after its
+# first layer of bonds (the crossing bonds ahead carry 3/4 of w_cr at G = 1.6 G_c). The
+# correspondence model on the same slab at m = 3 (run last) does run: 108 samples,
+# D / (G_c da) = 1.225, bonds 1.043, running load 1.244 G_c (670 s), as the 2D m = 3 strip;
+# at m = 2 it arrests too (G = 1.51 G_c).
 set -euo pipefail
 build=${1:-build/release}
 export OMP_NUM_THREADS=${2:-2}

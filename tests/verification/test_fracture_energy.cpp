@@ -197,6 +197,14 @@ TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
               << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
               << ", running load G / G_c = " << r.drive << " (" << r.seconds << " s)\n";
   }
+  // The correspondence model on the same slab at m = 3, for comparison (measured: runs
+  // straight, 108 samples, D / (G_c da) = 1.225, bonds 1.043, running load 1.244 G_c, 670 s:
+  // the 2D short strip's 1.191 / 1.066 / 1.221 at m = 3).
+  const auto c = run_strip(3, 6, 3, 1.0, 3, "correspondence_elastic", "pcg_bond");
+  std::cout << "3D correspondence strip m = 3: " << c.samples
+            << " samples, D / (G_c da) = " << c.d_per_length / kGc
+            << ", sum w V V / (G_c da) = " << c.bonds_per_length / kGc
+            << ", running load G / G_c = " << c.drive << " (" << c.seconds << " s)\n";
 }
 
 }  // namespace
