@@ -244,13 +244,17 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       // residual per product, no assembly), the Dirichlet rows' diagonal on the others, as
       // linalg::apply_dirichlet leaves the assembled one. h: sqrt(eps) (1 + |x|) / |v|.
       const double diag = system.dirichlet_diagonal();
+      double xn = 0.0;  // |x| on the free dofs: fixed during this iteration's solve
+      if (operator_solve || matrix_free) {
+        for (Index i = 0; i < n; ++i)
+          if (!constrained[i]) xn += x[i] * x[i];
+        x_fd_.resize(n);
+        r_fd_.resize(n);
+      }
       auto jv = [&](std::span<const double> v, std::span<double> out) {
-        double vn = 0.0, xn = 0.0;
-        for (Index i = 0; i < n; ++i) {
-          if (constrained[i]) continue;
-          vn += v[i] * v[i];
-          xn += x[i] * x[i];
-        }
+        double vn = 0.0;
+        for (Index i = 0; i < n; ++i)
+          if (!constrained[i]) vn += v[i] * v[i];
         vn = std::sqrt(vn);
         if (!(vn > 0.0)) {
           for (Index i = 0; i < n; ++i) out[i] = constrained[i] ? diag * v[i] : 0.0;
@@ -265,8 +269,6 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       if (operator_solve) {
         // CG on the differences to the forcing term, floored at 1e-6 (what a difference
         // can meet): a tight Newton target takes one more iteration instead.
-        x_fd_.resize(n);
-        r_fd_.resize(n);
         long calls = 0;
         Timed tm(times_.krylov, calls);
         linear_.solve_operator(jv, constrained, diag, r_trial_, dx_, std::max(eta, 1e-6));
@@ -292,8 +294,6 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
           const int cap = krylov_first_ > 0 ? krylov_first_ + left : left;
           const int max_it = std::max(1, std::min(cap, options_.krylov_max_iterations));
           if (matrix_free) {
-            x_fd_.resize(n);
-            r_fd_.resize(n);
             kr = gmres_.solve(jv, linear_, r_trial_, dx_, eta, max_it);
           } else {
             kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta, max_it);
