@@ -27,6 +27,8 @@ struct StripResult {
   double seconds = 0.0;
   Index points = 0;
   int samples = 0;
+  Index broken = 0;    ///< bonds broken during the run
+  Index off_line = 0;  ///< of those, with midpoints more than delta from the mid-line
 };
 
 /// Least-squares slope of y against x.
@@ -42,26 +44,34 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
 }
 
-/// Strip of rows = rows_per_m * m rows of points and cols = cols_per_row * rows columns;
-/// the samples are taken while the tip is between a0 + h/2 and l - end_margin h, and the
-/// run stops there (end_margin 0: at 2 delta from the end).
-/// dim = 3: a slab of 2m + 1 layers, periodic in z (plane strain in the mean), with the
-/// pre-crack a plane through the thickness; `model` the material's model key.
-StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double end_margin = 0.0,
-                      int dim = 2, const std::string& model = "correspondence_elastic",
-                      const std::string& linear = "auto") {
+/// One strip run: rows = rows_per_m * m rows of points and cols = cols_per_row * rows
+/// columns; the samples are taken while the tip is between a0 + h/2 and l - end_margin h,
+/// and the run stops there (end_margin 0: at 2 delta from the end). dim = 3: a slab of
+/// 2m + 1 layers, periodic in z (plane strain in the mean), with the pre-crack a plane
+/// through the thickness. The grips are the grip_rows outermost rows of points on each
+/// long edge (1: the edge rows only; m: a layer of thickness delta, so that no point of
+/// the strip has a family cut by the grip's free edge).
+struct StripSetup {
+  int m = 3;
+  int rows_per_m = 6;
+  int cols_per_row = 3;
+  double end_margin = 1.0;
+  int dim = 2;
+  std::string model = "correspondence_elastic";
+  std::string linear = "auto";
+  int grip_rows = 1;
+  std::string influence = "constant";
+};
+
+/// The strip's scene at openings +-delta/2 * t of the grips: with the edge pre-crack, or
+/// (reference) uncracked and periodic along the strip, whose stored energy per unit length
+/// is the energy a crack running through the strip releases per unit advance.
+std::string strip_yaml(const StripSetup& s, double delta, bool reference) {
   const double d = 1.0e-3;
-  const int rows = rows_per_m * m, cols = cols_per_row * rows;
-  const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, row = 1.01 * d;
-  const double mod = kBulk + 4.0 * kShear / 3.0;
-  // Critical opening of this lattice: the prescribed rows are the outermost rows of cell
-  // centres, y = d/2 and h - d/2, so the strip ahead of the crack carries the uniaxial
-  // strain Delta / ((rows - 1) d) over rows * d of material (affine fields are exact), and
-  // G(Delta) = M Delta^2 rows d / (2 ((rows - 1) d)^2) per unit crack length, not
-  // M Delta^2 / (2 h): (24/23)^2 = 1.089 more at m = 3.
-  const double span = (rows - 1) * d;
-  const double delta_c = span * std::sqrt(2.0 * kGc / (mod * h));
-  const double t = (2 * m + 1) * d;  // slab thickness (dim = 3)
+  const int rows = s.rows_per_m * s.m, cols = s.cols_per_row * rows;
+  const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3, grip = (s.grip_rows + 0.01) * d;
+  const double t = (2 * s.m + 1) * d;  // slab thickness (dim = 3)
+  const int dim = s.dim;
   auto pt = [&](double x, double y, double z) {
     return dim == 2 ? point(x, y) : "[" + num(x) + ", " + num(y) + ", " + num(z) + "]";
   };
@@ -69,23 +79,51 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
                                 ? "{polyline: [" + point(0, h / 2) + ", " + point(a0, h / 2) + "]}"
                                 : "{polygon: [" + pt(-d, h / 2, -1) + ", " + pt(a0, h / 2, -1) +
                                       ", " + pt(a0, h / 2, 1) + ", " + pt(-d, h / 2, 1) + "]}";
-  const std::string yaml =
-      "ppm: 1\ndimension: " + std::to_string(dim) +
-      "\ngeometry:\n  domain: {box: {min: " + pt(0, 0, 0) + ", max: " + pt(l, h, t) +
-      "}}\n  spacing: " + num(d) + "\n  horizon_ratio: " + std::to_string(m) +
-      (dim == 3 ? "\n  periodic: [z]" : "") + "\n  cracks: [" + crack +
-      "]\n  sets:\n    bottom: {box: {min: " + pt(-1, -1, -1) + ", max: " + pt(1, row, 1) +
-      "}}\n    top: {box: {min: " + pt(-1, h - row, -1) + ", max: " + pt(1, 1, 1) +
-      "}}\nmaterials:\n  rock:\n    model: " + model + "\n    bulk_modulus: " + num(kBulk) +
-      "\n    shear_modulus: " + num(kShear) + "\n    fracture: {energy_release_rate: " + num(kGc) +
-      ", calibrate_on_lattice: true}\nphysics: {fluid: none, inertia: false}\n" +
-      "boundary_conditions:\n  - {set: bottom, displacement: {x: 0, y: \"" + num(-delta_c / 2) +
-      "*t\"" + (dim == 3 ? ", z: 0" : "") + "}}\n  - {set: top, displacement: {x: 0, y: \"" +
-      num(delta_c / 2) + "*t\"" + (dim == 3 ? ", z: 0" : "") +
-      "}}\ntime: {end: 10, step: 1}\nsolver: {newton: {rtol: 1.0e-10}, linear: " + linear +
-      "}\n";
+  std::string periodic = reference ? (dim == 3 ? "[x, z]" : "[x]") : (dim == 3 ? "[z]" : "");
+  return "ppm: 1\ndimension: " + std::to_string(dim) +
+         "\ngeometry:\n  domain: {box: {min: " + pt(0, 0, 0) + ", max: " + pt(l, h, t) +
+         "}}\n  spacing: " + num(d) + "\n  horizon_ratio: " + std::to_string(s.m) +
+         (periodic.empty() ? "" : "\n  periodic: " + periodic) +
+         (reference ? "" : "\n  cracks: [" + crack + "]") +
+         "\n  sets:\n    bottom: {box: {min: " + pt(-1, -1, -1) + ", max: " + pt(1, grip, 1) +
+         "}}\n    top: {box: {min: " + pt(-1, h - grip, -1) + ", max: " + pt(1, 1, 1) +
+         "}}\nmaterials:\n  rock:\n    model: " + s.model + "\n    influence: " + s.influence +
+         "\n    bulk_modulus: " + num(kBulk) + "\n    shear_modulus: " + num(kShear) +
+         "\n    fracture: {energy_release_rate: " + num(kGc) +
+         ", calibrate_on_lattice: true}\nphysics: {fluid: none, inertia: false}\n" +
+         "boundary_conditions:\n  - {set: bottom, displacement: {x: 0, y: \"" + num(-delta / 2) +
+         "*t\"" + (dim == 3 ? ", z: 0" : "") + "}}\n  - {set: top, displacement: {x: 0, y: \"" +
+         num(delta / 2) + "*t\"" + (dim == 3 ? ", z: 0" : "") +
+         "}}\ntime: {end: " + (reference ? "1" : "10") +
+         ", step: 1}\nsolver: {newton: {rtol: 1.0e-10}, linear: " + s.linear + "}\n";
+}
+
+StripResult run_strip(const StripSetup& s) {
+  const int m = s.m, dim = s.dim;
+  const double d = 1.0e-3;
+  const int rows = s.rows_per_m * m, cols = s.cols_per_row * rows;
+  const double h = rows * d, l = cols * d, a0 = 2 * rows * d / 3;
+  const double mod = kBulk + 4.0 * kShear / 3.0;
+  const double t = (2 * m + 1) * d;         // slab thickness (dim = 3)
+  const double width = dim == 3 ? t : 1.0;  // per unit crack area
+  // Critical opening of this lattice. With one grip row the prescribed rows are the
+  // outermost rows of cell centres, y = d/2 and h - d/2, so the strip ahead of the crack
+  // carries the uniaxial strain Delta / ((rows - 1) d) over rows * d of material (affine
+  // fields are exact), and G(Delta) = M Delta^2 rows d / (2 ((rows - 1) d)^2) per unit
+  // crack length, not M Delta^2 / (2 h): (24/23)^2 = 1.089 more at m = 3. Thicker grips
+  // leave no affine field near their edges, so G(Delta) is measured instead: the stored
+  // energy per unit length of the uncracked strip, periodic along its length (exact for
+  // the lattice; it equals the formula to 1e-9 with one grip row).
+  const double span = (rows - 1) * d;
+  double delta_c = span * std::sqrt(2.0 * kGc / (mod * h));
+  {
+    SceneRun ref(strip_yaml(s, delta_c, true), "strip-reference.yaml");
+    EXPECT_TRUE(ref->advance(1.0));
+    const double g = ref->stored_energy() / (l * width);  // G at the formula's delta_c
+    delta_c *= std::sqrt(kGc / g);
+  }
   const auto t0 = std::chrono::steady_clock::now();
-  SceneRun run(yaml, "strip.yaml");
+  SceneRun run(strip_yaml(s, delta_c, false), "strip.yaml");
   auto& sim = *run;
   const auto& pts = run.model.points;
   const auto& fam = run.model.family;
@@ -110,8 +148,8 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
   std::cout << "strip m = " << m << ": first breakage at Delta / Delta_c = " << sim.time() << "\n";
   std::vector<double> xs, ds, ws;
   double drive = 0.0;
-  const double x_end = end_margin > 0.0 ? l - end_margin * h : l - h / 2;
-  const double x_stop = end_margin > 0.0 ? x_end : l - 2 * m * d;
+  const double x_end = s.end_margin > 0.0 ? l - s.end_margin * h : l - h / 2;
+  const double x_stop = s.end_margin > 0.0 ? x_end : l - 2 * m * d;
   for (int k = 0; k < 20 * cols && tip() < x_stop; ++k) {
     // Keep loading slowly until the crack runs on its own.
     const Index before = sim.broken_bond_count();
@@ -127,12 +165,20 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
   StripResult res;
   res.samples = static_cast<int>(xs.size());
   if (xs.size() >= 3) {
-    const double width = dim == 3 ? t : 1.0;  // per unit crack area
     res.d_per_length = slope(xs, ds) / width;
     res.bonds_per_length = slope(xs, ws) / width;
     res.drive = drive / static_cast<double>(xs.size());
   }
   res.points = pts.size();
+  res.broken = sim.broken_bond_count();
+  {
+    const auto broken = sim.broken();
+    for (Index i = 0; i < pts.size(); ++i)
+      for (Index b = fam.begin(i); b < fam.end(i); ++b)
+        if (broken[b] && !fam.precut[b] && fam.neighbors[b] > i &&
+            std::abs(0.5 * (pts.coords(i)[1] + pts.coords(fam.neighbors[b])[1]) - h / 2) > band)
+          ++res.off_line;
+  }
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cout << "  load at end Delta / Delta_c = " << sim.time() << ", tip " << tip() / l
             << " L, G(Delta) / G_c = " << sim.time() * sim.time() << "\n";
@@ -153,58 +199,96 @@ StripResult run_strip(int m, int rows_per_m = 8, int cols_per_row = 4, double en
 // snaps, booked in no bond; both shrink with m.
 //
 // The tests run the short strip (6m rows, 18m columns, samples and run from a0 + h/2 to
-// l - h: a window of 5 delta at every m), 5x cheaper at m = 4: m = 3: D / (G_c da) =
-// 1.191, bonds 1.066, running load 1.221 (7 s); m = 4: 1.091, 1.037, 1.137 (31 s); m = 5:
-// 1.042, 1.023, 1.118 (122 s, 1 thread, busy machine). The issue's 15 % on D holds at
-// m = 4 and m = 5 and NOT at m = 3 (asserted within 25 % there, documenting the trapping);
-// the bond sum within 15 % at every m. D against the running load: 2.5 / 4.1 / 6.8 % at
-// m = 3 / 4 / 5 (3.3 % at m = 4 on the long strip: the window ends h from the far end of
-// a short strip, where the energy ahead of the tip is no longer that of the uniform
-// far field), asserted within 8 %.
-void check_strip(int m, double d_band) {
-  const auto r = run_strip(m, 6, 3, 1.0);
-  std::cout << "strip m = " << m << ": " << r.points << " points, " << r.samples
+// l - h: a window of 5 delta at every m), 5x cheaper at m = 4, with G(Delta) measured on
+// the lattice (run_strip): m = 3: D / (G_c da) = 1.191, bonds 1.068, running load 1.195
+// (3 s, 2 threads); m = 4: 1.091, 1.037, 1.093 (11 s); m = 5: 1.043, 1.023, 1.046 (49 s).
+// The issue's 15 % on D holds at m = 4 and m = 5 and NOT at m = 3 (asserted within 25 %
+// there, documenting the trapping); the bond sum within 15 % at every m. D equals the
+// running load to 0.3 % at every m (asserted within 1 %): the energy audit is exact. (With
+// the closed-form G(Delta) above, 2.2 / 3.9 / 6.6 % too high at m = 3 / 4 / 5 because the
+// points within delta of a grip relax below the affine field, D and the load differed by
+// as much.)
+/// D / (G_c da) within d_band of d_target, the bond sum within bond_band of bond_target.
+void check_strip(const StripSetup& setup, double d_band, double bond_band, double d_target = 1.0,
+                 double bond_target = 1.0) {
+  const auto r = run_strip(setup);
+  std::cout << "strip " << setup.model << " m = " << setup.m << ", grips of " << setup.grip_rows
+            << " rows: " << r.points << " points, " << r.samples
             << " samples, D / (G_c da) = " << r.d_per_length / kGc
             << ", sum w V V of broken bonds / (G_c da) = " << r.bonds_per_length / kGc
-            << ", running load G(Delta) / G_c = " << r.drive << " (" << r.seconds << " s)\n";
+            << ", running load G(Delta) / G_c = " << r.drive << ", " << r.off_line << " of "
+            << r.broken << " broken bonds off the line (" << r.seconds << " s)\n";
   ASSERT_GE(r.samples, 50);
-  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.08);
-  EXPECT_NEAR(r.d_per_length / kGc, 1.0, d_band);
-  EXPECT_NEAR(r.bonds_per_length / kGc, 1.0, 0.15);
+  EXPECT_LT(r.off_line, r.broken / 20);  // the crack stays on its line
+  EXPECT_NEAR(r.d_per_length / (kGc * r.drive), 1.0, 0.01);
+  EXPECT_NEAR(r.d_per_length / kGc, d_target, d_band);
+  EXPECT_NEAR(r.bonds_per_length / kGc, bond_target, bond_band);
 }
 
 TEST(FractureEnergy, SteadyCrackGrowthM3) {
-  check_strip(3, 0.25);
+  check_strip({.m = 3}, 0.25, 0.15);
 }
 
 TEST(FractureEnergy, SteadyCrackGrowthM4) {
-  check_strip(4, 0.15);
+  check_strip({.m = 4}, 0.15, 0.15);
 }
 
 TEST(FractureEnergy, SteadyCrackGrowthM5) {
-  check_strip(5, 0.15);
+  check_strip({.m = 5}, 0.15, 0.15);
 }
 
-// 3D, the ordinary model: a periodic slab of 2m + 1 layers. Benchmark-sized, so disabled in
-// the suite: tests/bench/strip3d.sh runs it (and records what it measured).
+// The ordinary (LPS) model. With K = 1e9 and mu = 0.6e9 (nu = 1/4) its dilatation term
+// vanishes (kappa' = dim k / m_v - alpha / dim = 0 in 2D plane strain and 3D), so it is the
+// bond-based model with t = alpha omega e: a bond's energy at stretch s is alpha omega s^2
+// |xi|^2, and a uniform w_cr asks a short bond for a larger stretch than a long one.
+// Measured (2D, short strip):
+// - grips of one row (as the correspondence tests): the crack ARRESTS after its first
+//   column at m = 3, 4 and 5 (G climbs to 1.9-2.0 G_c, then the bonds next to the grip
+//   rows break): the nearest-neighbour bond ahead of the tip carries half the far-field
+//   stretch, the points of the grip row have half families and the ordinary model's
+//   surface layer does not carry the load into the strip as the correspondence one does.
+// - grips of m rows (a layer of thickness delta, no family cut at a grip edge): the crack
+//   runs along the line: m = 3: D / (G_c da) = 1.558, bonds 1.262, running load 1.553
+//   (6 s); m = 4: 1.337, 1.181, 1.339 (20 s); m = 5: the crack kinks at 45 degrees after
+//   2 delta and runs along the top grip (D meaningless). The correspondence model with
+//   the same grips: m = 3: 1.174, 1.089, 1.174.
+// So the ordinary model's lattice trapping is 2-3x the correspondence model's at the same m
+// (a short bond ahead of the tip needs 3x the stretch at m = 3), and the issue's 15 % is out
+// of reach for it at the m this suite can afford. Asserted: it runs straight at m = 4 and
+// D is what the lattice dissipates (= the running load), 1.34 G_c +- 0.1 (bonds 1.18 +- 0.1).
+TEST(FractureEnergy, SteadyCrackGrowthOrdinaryM4) {
+  check_strip({.m = 4, .model = "ordinary_elastic", .grip_rows = 4}, 0.1, 0.1, 1.34, 1.18);
+}
+
+// 3D: a periodic slab of 2m + 1 layers. Benchmark-sized, so disabled in the suite:
+// tests/bench/strip3d.sh runs it. Measured (2026-12-24, 1 thread, G(Delta) measured): the
+// ordinary model with grips of delta does not run along the line either: at m = 3 the
+// crack advances 3 columns (to 15.5 d) while the bonds along both grip edges break ahead
+// of it (x = 16-42 d, at G = 1.21 G_c), then the far end's corners; at m = 2 the same
+// after 2 columns (the 2D strip runs straight at m = 3 and 4 with these grips). With grips
+// of one row it arrests after its first column (G climbs to 1.6 G_c). The correspondence
+// model (grips of one row) runs straight at m = 3: 108 samples, D / (G_c da) = 1.225,
+// bonds 1.043, running load 1.244 G_c (670 s, closed-form G(Delta)), as the 2D strip at
+// m = 3; at m = 2 it arrests.
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
+  // pcg_bond (matrix-free): the LPS tangent at m = 3 (6,804 points) took 3.1 GB and was
+  // refactorized every Newton iteration with CHOLMOD.
   for (const int m : {2, 3}) {
-    // pcg_bond (matrix-free): the LPS tangent at m = 3 (6,804 points) took 3.1 GB and was
-    // refactorized every Newton iteration with CHOLMOD.
-    const auto r = run_strip(m, 6, 3, 1.0, 3, "ordinary_elastic", "pcg_bond");
-    std::cout << "3D ordinary strip m = " << m << ": " << r.points << " points, " << r.samples
-              << " samples, D / (G_c da) = " << r.d_per_length / kGc
+    const auto r = run_strip(
+        {.m = m, .dim = 3, .model = "ordinary_elastic", .linear = "pcg_bond", .grip_rows = m});
+    std::cout << "3D ordinary strip m = " << m << ", grips of delta: " << r.points << " points, "
+              << r.samples << " samples, D / (G_c da) = " << r.d_per_length / kGc
               << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
-              << ", running load G / G_c = " << r.drive << " (" << r.seconds << " s)\n";
+              << ", running load G / G_c = " << r.drive << ", " << r.off_line
+              << " bonds broken off the line (" << r.seconds << " s)\n";
   }
-  // The correspondence model on the same slab at m = 3, for comparison (measured: runs
-  // straight, 108 samples, D / (G_c da) = 1.225, bonds 1.043, running load 1.244 G_c, 670 s:
-  // the 2D short strip's 1.191 / 1.066 / 1.221 at m = 3).
-  const auto c = run_strip(3, 6, 3, 1.0, 3, "correspondence_elastic", "pcg_bond");
+  // The correspondence model on the same slab at m = 3, for comparison.
+  const auto c = run_strip({.m = 3, .dim = 3, .linear = "pcg_bond"});
   std::cout << "3D correspondence strip m = 3: " << c.samples
             << " samples, D / (G_c da) = " << c.d_per_length / kGc
             << ", sum w V V / (G_c da) = " << c.bonds_per_length / kGc
-            << ", running load G / G_c = " << c.drive << " (" << c.seconds << " s)\n";
+            << ", running load G / G_c = " << c.drive << ", " << c.off_line
+            << " bonds broken off the line (" << c.seconds << " s)\n";
 }
 
 }  // namespace
