@@ -933,6 +933,53 @@ TEST(Plot, SvgAndPdfAreVectorGraphics) {
   EXPECT_THROW(render_plot(o), InputError);
 }
 
+TEST(Plot, LegendNamesTellRunFoldersApart) {
+  auto& fx = fixture();
+  // Study runs: results.h5 in one folder per run; the legend names the folders.
+  std::vector<std::string> runs;
+  for (const char* name : {"delta-11mm", "delta-7mm"}) {
+    const auto dir = fx.dir / "legend" / name;
+    std::filesystem::create_directories(dir);
+    std::filesystem::copy_file(fx.results2d, dir / "results.h5",
+                               std::filesystem::copy_options::overwrite_existing);
+    runs.push_back((dir / "results.h5").string());
+  }
+  PlotOptions o;
+  o.results = runs;
+  o.y = {"reaction/top:1"};
+  o.output = (fx.dir / "legend.svg").string();
+  PlotResult r = render_plot(o);
+  EXPECT_EQ(r.names,
+            (std::vector<std::string>{"delta-11mm: reaction/top:1", "delta-7mm: reaction/top:1"}));
+  o.labels = {"11.3 mm", "7.5 mm"};
+  r = render_plot(o);
+  EXPECT_EQ(r.names, (std::vector<std::string>{"11.3 mm", "7.5 mm"}));
+  EXPECT_NE(read_text(o.output).find("11.3 mm"), std::string::npos) << "legend as text";
+  o.labels = {"one"};
+  EXPECT_THROW(render_plot(o), InputError);
+  // Distinct stems keep naming the lines.
+  o.results = {fx.results2d, runs[0]};
+  o.labels.clear();
+  r = render_plot(o);
+  EXPECT_EQ(r.names.at(0), "plate: reaction/top:1");
+}
+
+TEST(Render, LabelsNameEachFilesPanels) {
+  auto& fx = fixture();
+  RenderOptions o;
+  o.results = {fx.results2d, fx.results2d};
+  o.labels = {"d = 1 mm", "d = 2 mm"};
+  o.panel_width = 300;
+  o.panel_height = 200;
+  o.output = (fx.dir / "labelled.png").string();
+  const RenderResult r = render_figure(o);
+  ASSERT_EQ(r.panels.size(), 2u);
+  EXPECT_EQ(r.panels[0].label, "(a) d = 1 mm, t = 2 s");
+  EXPECT_EQ(r.panels[1].label, "(b) d = 2 mm, t = 2 s");
+  o.labels = {"d = 1 mm"};
+  EXPECT_THROW(render_figure(o), InputError);
+}
+
 TEST(Display, UsesWorkingDisplayAndStartsXvfbOtherwise) {
   fixture();
   setenv("DISPLAY", ":9999", 1);  // nothing listens there

@@ -57,6 +57,7 @@ constexpr int kPad = 12;             // px around the drawing
 /// A panel's data, read before any rendering.
 struct PanelData {
   std::string results;
+  std::string label;  ///< the file's RenderOptions::labels entry (empty: none)
   Index step = 0;
   double time = 0.0;
   int dim = 2;
@@ -179,7 +180,8 @@ std::string time_text(double t) {
 /// Reads every panel: coordinates (deformed if asked), the scalar values, threshold, clip.
 std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_title) {
   std::vector<PanelData> panels;
-  for (const auto& path : o.results) {
+  for (std::size_t file = 0; file < o.results.size(); ++file) {
+    const std::string& path = o.results[file];
     io::ResultsReader reader(path);
     const auto& m = reader.model();
     const int dim = m.points.dim;
@@ -203,6 +205,7 @@ std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_tit
       }
       PanelData p;
       p.results = path;
+      if (!o.labels.empty()) p.label = o.labels[file];
       p.step = k;
       p.time = s.time;
       p.dim = dim;
@@ -256,6 +259,10 @@ std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_tit
 RenderResult render_figure(const RenderOptions& o) {
   if (o.results.empty()) throw InputError("ppm-post", "render: no results file given");
   if (o.output.empty()) throw InputError("ppm-post", "render: -o/--output is required");
+  if (!o.labels.empty() && o.labels.size() != o.results.size())
+    throw InputError("ppm-post", "render: --labels needs one label per results file (" +
+                                     std::to_string(o.results.size()) + "), got " +
+                                     std::to_string(o.labels.size()));
   RenderResult result;
   std::string bar_title;
   std::vector<PanelData> panels = read_panels(o, bar_title);
@@ -441,9 +448,10 @@ RenderResult render_figure(const RenderOptions& o) {
       info.points_drawn = n;
       info.world = {b[0], b[1], b[2], b[3]};
       info.viewport_px = {x0, y0, x0 + pw, y1};
+      const std::string text =
+          p.label.empty() ? time_text(p.time) : p.label + ", " + time_text(p.time);
       info.label =
-          np > 1 ? "(" + std::string(1, static_cast<char>('a' + q % 26)) + ") " + time_text(p.time)
-                 : time_text(p.time);
+          np > 1 ? "(" + std::string(1, static_cast<char>('a' + q % 26)) + ") " + text : text;
 
       vtkCamera* cam = ren->GetActiveCamera();
       if (p.dim == 2) {

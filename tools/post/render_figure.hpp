@@ -39,6 +39,7 @@ struct Overlay {
 
 struct RenderOptions {
   std::vector<std::string> results;  ///< one or more results.h5 files (>= 1)
+  std::vector<std::string> labels;   ///< one per results file (or none): "(a) LABEL, t = ..."
   std::string field = "damage";      ///< see scalar_field() in render_fields.hpp
   std::string steps = "last";        ///< "last", "first", "all" or "a,b,c" (per file)
   bool deformed = false;

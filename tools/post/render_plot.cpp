@@ -192,14 +192,30 @@ PlotResult render_plot(const PlotOptions& o) {
   };
   std::vector<Line> lines;
   int dim = 2;
-  for (const auto& path : o.results) {
+  if (!o.labels.empty() && o.labels.size() != o.results.size())
+    throw InputError("ppm-post", "plot: --labels needs one label per results file (" +
+                                     std::to_string(o.results.size()) + "), got " +
+                                     std::to_string(o.labels.size()));
+  // Default names: the stems, or the folders' names when two files share a stem.
+  bool stems_differ = true;
+  for (std::size_t a = 0; a < o.results.size() && stems_differ; ++a)
+    for (std::size_t b = a + 1; b < o.results.size() && stems_differ; ++b)
+      stems_differ = fs::path(o.results[a]).stem() != fs::path(o.results[b]).stem();
+  for (std::size_t file = 0; file < o.results.size(); ++file) {
+    const std::string& path = o.results[file];
+    const fs::path fp(path);
+    const std::string name = !o.labels.empty() ? o.labels[file]
+                             : stems_differ    ? fp.stem().string()
+                                               : fs::absolute(fp).parent_path().filename().string();
     io::ResultsReader r(path);
     const io::History h = r.history();
     dim = h.dim;
     const std::vector<double> x = column_of(h, o.x, path);
     for (const auto& yc : o.y) {
       Line l;
-      l.name = o.results.size() > 1 ? fs::path(path).stem().string() + ": " + yc : yc;
+      l.name = o.results.size() == 1                ? yc
+               : o.y.size() > 1 || o.labels.empty() ? name + ": " + yc
+                                                    : name;
       l.y = column_of(h, yc, path);
       l.x = x;
       for (double& v : l.x) v *= o.x_factor;
@@ -212,6 +228,7 @@ PlotResult render_plot(const PlotOptions& o) {
                                                       : axis_title(o.y.front(), dim, o.y_factor))
                                    : o.ylabel;
   result.lines = static_cast<int>(lines.size());
+  for (const auto& l : lines) result.names.push_back(l.name);
 
   DisplayGuard display(o.width, o.height, o.force_xvfb);
   result.started_xvfb = display.started_xvfb();

@@ -14,6 +14,9 @@ namespace ppm::post {
 
 struct PlotOptions {
   std::vector<std::string> results;  ///< one or more results.h5; one line per (file, y)
+  /// One legend name per results file (or none: the file stems, or their folders' names
+  /// when the stems agree, as results.h5 in run folders).
+  std::vector<std::string> labels;
   std::string x = "time";
   std::vector<std::string> y;  ///< >= 1 columns
   std::string output;          ///< .svg, .pdf or .png (by extension)
@@ -28,6 +31,7 @@ struct PlotResult {
   std::string format;  ///< "svg", "pdf" or "png"
   std::string xlabel, ylabel;
   int lines = 0;
+  std::vector<std::string> names;  ///< the legend entries, one per line
   bool started_xvfb = false;
 };
 

@@ -64,6 +64,8 @@ Command add_render(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   sub->add_option("results", o->r.results, "results.h5 (several: one panel row per file)")
       ->required();
+  sub->add_option("--labels", o->r.labels,
+                  "name of each results file in its panels' labels, in order");
   sub->add_option("--field", o->r.field,
                   "damage (default), pressure, suction, saturation, dissipated_energy, "
                   "aperture, fracture_pressure, u_x, u_y, u_z, u_mag, name:k");
@@ -135,6 +137,7 @@ Command add_plot(CLI::App& app) {
   auto o = std::make_shared<PlotOptions>();
   auto size = std::make_shared<std::vector<int>>();
   sub->add_option("results", o->results, "results.h5 (several: one line per file)")->required();
+  sub->add_option("--labels", o->labels, "legend name of each results file, in order");
   sub->add_option("--x", o->x, "x column (default: time)");
   sub->add_option("--y", o->y, "y column(s): a history column or reaction/<set>:<c>")->required();
   sub->add_option("-o,--output", o->output, "curve.svg | curve.pdf | curve.png")->required();
