@@ -964,6 +964,31 @@ TEST(Plot, LegendNamesTellRunFoldersApart) {
   EXPECT_EQ(r.names.at(0), "plate: reaction/top:1");
 }
 
+TEST(Render, CrackPathsOfOtherRunsDrawnOverThePanel) {
+  auto& fx = fixture();
+  const fs::path plain = fx.dir / "paths-none.png", drawn = fx.dir / "paths.png";
+  const std::string base =
+      std::string("'") + PPM_POST_EXE + "' -q render '" + fx.results2d + "' --size 400 300 -o ";
+  ASSERT_EQ(std::system((base + "'" + plain.string() + "'").c_str()), 0);
+  const std::string cmd = base + "'" + drawn.string() + "' --crack-paths '" + fx.results2d +
+                          "' --crack-labels 'the run'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  // The path (black, the first colour) adds dark pixels along the grown crack.
+  auto dark = [](const Image& img) {
+    Index n = 0;
+    for (int y = 0; y < img.h; ++y)
+      for (int x = 0; x < img.w; ++x) n += near(img.at(x, y), {0, 0, 0}, 10);
+    return n;
+  };
+  EXPECT_GT(dark(read_png(drawn.string())), dark(read_png(plain.string())) + 50);
+  // One label per file, or exit 2 and nothing written.
+  const fs::path bad = fx.dir / "paths-bad.png";
+  const std::string wrong =
+      base + "'" + bad.string() + "' --crack-paths '" + fx.results2d + "' --crack-labels a b";
+  EXPECT_EQ(WEXITSTATUS(std::system(wrong.c_str())), 2);
+  EXPECT_FALSE(fs::exists(bad));
+}
+
 TEST(Render, LabelsNameEachFilesPanels) {
   auto& fx = fixture();
   RenderOptions o;

@@ -77,16 +77,6 @@ StepCracks cracks_at(const io::ResultsReader& r, const std::string& file, Index 
   return analyse_step(r.model(), broken_of(s, r.model(), file), s.step, s.time, eo);
 }
 
-std::vector<Polyline> growth_lines(const StepCracks& sc, bool with_precut) {
-  std::vector<Polyline> out;
-  for (const auto& p : sc.paths)
-    for (const auto& b : p.branches) out.push_back(b);
-  if (with_precut)
-    for (const auto& p : sc.precut)
-      if (p.path.vertices.size() >= 2) out.push_back(p.path);
-  return out;
-}
-
 std::vector<Vec3> growth_tips(const StepCracks& sc) {
   std::vector<Vec3> t;
   for (const auto& p : sc.paths) t.insert(t.end(), p.tips.begin(), p.tips.end());

@@ -716,6 +716,16 @@ std::vector<CrackSurface> extract_surfaces(const BondCloud& cloud, double spacin
   return out;
 }
 
+std::vector<Polyline> growth_lines(const StepCracks& cracks, bool with_precut) {
+  std::vector<Polyline> out;
+  for (const auto& p : cracks.paths)
+    for (const auto& b : p.branches) out.push_back(b);
+  if (with_precut)
+    for (const auto& p : cracks.precut)
+      if (p.path.vertices.size() >= 2) out.push_back(p.path);
+  return out;
+}
+
 double signed_angle(const Vec3& a, const Vec3& b) {
   return std::atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]);
 }

@@ -124,6 +124,10 @@ struct StepCracks {
 StepCracks analyse_step(const io::Model& model, const std::vector<std::uint8_t>& broken, Index step,
                         double time, const ExtractOptions& options = {});
 
+/// The 2D growth of a step as polylines (every branch of every path), then the pre-cut
+/// cracks' paths when with_precut.
+std::vector<Polyline> growth_lines(const StepCracks& cracks, bool with_precut);
+
 /// Signed angle [rad] from direction a to direction b (2D, first two components).
 double signed_angle(const Vec3& a, const Vec3& b);
 

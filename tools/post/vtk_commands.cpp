@@ -7,6 +7,7 @@
 
 #include "core/error.hpp"
 #include "io/results_file.hpp"
+#include "post/crack_path.hpp"
 #include "post/render_figure.hpp"
 #include "post/render_plot.hpp"
 #include "post/report.hpp"
@@ -60,6 +61,7 @@ Command add_render(CLI::App& app) {
     std::vector<double> range, clip, size;
     std::vector<std::string> threshold;
     double threshold_max = std::numeric_limits<double>::infinity();
+    std::vector<std::string> crack_paths, crack_labels;
   };
   auto o = std::make_shared<Opts>();
   sub->add_option("results", o->r.results, "results.h5 (several: one panel row per file)")
@@ -94,9 +96,49 @@ Command add_render(CLI::App& app) {
   sub->add_option("--clip", o->clip,
                   "OX OY OZ NX NY NZ: remove the half-space the normal points into")
       ->expected(6);
+  sub->add_option("--crack-paths", o->crack_paths,
+                  "results.h5 files whose grown crack paths (last step) are drawn over every "
+                  "panel, one colour each (2D)");
+  sub->add_option("--crack-labels", o->crack_labels,
+                  "legend names of the --crack-paths files (default: their folders' names)");
   sub->add_flag("--xvfb", o->r.force_xvfb, "always render in a private Xvfb");
   return {sub, [o]() {
             RenderOptions r = o->r;
+            if (!o->crack_labels.empty() && o->crack_labels.size() != o->crack_paths.size())
+              throw InputError("ppm-post", "--crack-labels: one label per --crack-paths file (" +
+                                               std::to_string(o->crack_paths.size()) + "), got " +
+                                               std::to_string(o->crack_labels.size()));
+            // One colour per file, readable over the rainbow map and on the white label band.
+            static constexpr std::array<std::array<double, 3>, 6> palette{{{0.0, 0.0, 0.0},
+                                                                           {1.0, 0.0, 1.0},
+                                                                           {1.0, 0.5, 0.0},
+                                                                           {0.0, 0.7, 0.0},
+                                                                           {0.6, 0.3, 0.0},
+                                                                           {0.5, 0.5, 0.5}}};
+            for (std::size_t k = 0; k < o->crack_paths.size(); ++k) {
+              const std::string& path = o->crack_paths[k];
+              io::ResultsReader rr(path);
+              const auto steps = rr.steps();
+              if (steps.empty()) throw InputError(path, "/steps: no output steps stored");
+              const io::StepData s = rr.read_step(steps.back());
+              const auto& broken = s.broken.empty() ? rr.model().family.precut : s.broken;
+              if (broken.empty())
+                throw InputError(path, "/steps/" + std::to_string(s.step) + "/broken: not stored");
+              const StepCracks sc = analyse_step(rr.model(), broken, s.step, s.time);
+              const auto lines = growth_lines(sc, false);
+              const std::string label =
+                  o->crack_labels.empty()
+                      ? std::filesystem::absolute(path).parent_path().filename().string()
+                      : o->crack_labels[k];
+              if (lines.empty()) spdlog::warn("{}: no crack growth at its last step", path);
+              for (std::size_t q = 0; q < lines.size(); ++q) {
+                Overlay ov;
+                ov.vertices = lines[q].vertices;
+                ov.color = palette[k % palette.size()];
+                ov.label = q == 0 ? label : std::string();
+                r.overlays.push_back(std::move(ov));
+              }
+            }
             if (o->step >= 0) r.steps = std::to_string(o->step);
             if (o->range.size() == 2) {
               if (!(o->range[1] > o->range[0]))
