@@ -1507,6 +1507,11 @@ struct Simulation::Impl {
     fo.periodic = model.periodic;
     fo.period = model.period;
     Index count = 0;
+    // Each pair once, by its lower point: the thread of point i writes the flags of i's
+    // bonds to j > i and of their reverses, and reads no flag another thread writes (a
+    // bond to a lower neighbour is skipped before its flag is read). The count is an
+    // integer sum: the result does not depend on the threads.
+#pragma omp parallel for num_threads(mech_threads) schedule(static) reduction(+ : count)
     for (Index i = 0; i < n_points; ++i) {
       for (Index b = fam.begin(i); b < fam.end(i); ++b) {
         const Index j = fam.neighbors[b];
