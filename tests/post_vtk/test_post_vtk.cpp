@@ -989,6 +989,28 @@ TEST(Render, CrackPathsOfOtherRunsDrawnOverThePanel) {
   EXPECT_FALSE(fs::exists(bad));
 }
 
+TEST(Render, WindowDrawsOnlyItsPointsAndFitsTheView) {
+  auto& fx = fixture();
+  RenderOptions o;
+  o.results = {fx.results2d};
+  o.panel_width = 300;
+  o.panel_height = 300;
+  o.output = (fx.dir / "window.png").string();
+  const RenderResult all = render_figure(o);
+  o.window = std::array<double, 4>{2 * kD, 8 * kD, 2 * kD, 8 * kD};
+  const RenderResult r = render_figure(o);
+  const auto& p = r.panels.at(0);
+  EXPECT_LT(p.points_drawn, all.panels.at(0).points_drawn / 2);
+  EXPECT_GT(p.points_drawn, 0);
+  // The view is the window's points (centres within it, squares half a spacing beyond).
+  EXPECT_GE(p.world[0], 1.5 * kD - 1e-12);
+  EXPECT_LE(p.world[1], 8.5 * kD + 1e-12);
+  EXPECT_GE(p.world[2], 1.5 * kD - 1e-12);
+  EXPECT_LE(p.world[3], 8.5 * kD + 1e-12);
+  o.window = std::array<double, 4>{1.0, 2.0, 1.0, 2.0};  // outside the model
+  EXPECT_THROW(render_figure(o), InputError);
+}
+
 TEST(Render, LabelsNameEachFilesPanels) {
   auto& fx = fixture();
   RenderOptions o;

@@ -231,13 +231,17 @@ std::vector<PanelData> read_panels(const RenderOptions& o, std::string& unit_tit
           const double side = (x[0] - q[0]) * q[3] + (x[1] - q[1]) * q[4] + (x[2] - q[2]) * q[5];
           if (side > 0.0) continue;
         }
+        if (o.window) {
+          const auto& w = *o.window;
+          if (x[0] < w[0] || x[0] > w[1] || x[1] < w[2] || x[1] > w[3]) continue;
+        }
         p.xyz.insert(p.xyz.end(), x, x + 3);
         p.value.push_back(f.values[i]);
         kept.push_back(i);
       }
       if (p.value.empty())
         throw InputError(path, "/steps/" + std::to_string(k) +
-                                   ": no point left to draw after --threshold/--clip");
+                                   ": no point left to draw after --threshold/--clip/--window");
       if (dim == 2) {
         // Rectangles from every point's drawn position, then kept for the drawn ones.
         std::vector<double> x2(2 * n);

@@ -61,8 +61,11 @@ struct RenderOptions {
   double threshold_min = -std::numeric_limits<double>::infinity();
   double threshold_max = std::numeric_limits<double>::infinity();
   std::optional<std::array<double, 6>> clip;  ///< origin, normal: removes (x-o).n > 0
-  bool force_xvfb = false;                    ///< start a private Xvfb even when $DISPLAY works
-  std::vector<Overlay> overlays;              ///< 2D only; polylines on every panel
+  /// 2D: xmin, xmax, ymin, ymax [m]: only the points inside are drawn, and the view fits
+  /// them (a zoom on a crack tip, say).
+  std::optional<std::array<double, 4>> window;
+  bool force_xvfb = false;        ///< start a private Xvfb even when $DISPLAY works
+  std::vector<Overlay> overlays;  ///< 2D only; polylines on every panel
 };
 
 /// Where a panel's model landed in the image (display pixels, origin bottom-left as

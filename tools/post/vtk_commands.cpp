@@ -58,7 +58,7 @@ Command add_render(CLI::App& app) {
   struct Opts {
     RenderOptions r;
     Index step = -1;
-    std::vector<double> range, clip, size;
+    std::vector<double> range, clip, size, window;
     std::vector<std::string> threshold;
     double threshold_max = std::numeric_limits<double>::infinity();
     std::vector<std::string> crack_paths, crack_labels;
@@ -96,81 +96,88 @@ Command add_render(CLI::App& app) {
   sub->add_option("--clip", o->clip,
                   "OX OY OZ NX NY NZ: remove the half-space the normal points into")
       ->expected(6);
+  sub->add_option("--window", o->window,
+                  "XMIN XMAX YMIN YMAX [m]: draw only this part of a 2D model (a zoom)")
+      ->expected(4);
   sub->add_option("--crack-paths", o->crack_paths,
                   "results.h5 files whose grown crack paths (last step) are drawn over every "
                   "panel, one colour each (2D)");
   sub->add_option("--crack-labels", o->crack_labels,
                   "legend names of the --crack-paths files (default: their folders' names)");
   sub->add_flag("--xvfb", o->r.force_xvfb, "always render in a private Xvfb");
-  return {sub, [o]() {
-            RenderOptions r = o->r;
-            if (!o->crack_labels.empty() && o->crack_labels.size() != o->crack_paths.size())
-              throw InputError("ppm-post", "--crack-labels: one label per --crack-paths file (" +
-                                               std::to_string(o->crack_paths.size()) + "), got " +
-                                               std::to_string(o->crack_labels.size()));
-            // One colour per file, readable over the rainbow map and on the white label band.
-            static constexpr std::array<std::array<double, 3>, 6> palette{{{0.0, 0.0, 0.0},
-                                                                           {1.0, 0.0, 1.0},
-                                                                           {1.0, 0.5, 0.0},
-                                                                           {0.0, 0.7, 0.0},
-                                                                           {0.6, 0.3, 0.0},
-                                                                           {0.5, 0.5, 0.5}}};
-            for (std::size_t k = 0; k < o->crack_paths.size(); ++k) {
-              const std::string& path = o->crack_paths[k];
-              io::ResultsReader rr(path);
-              const auto steps = rr.steps();
-              if (steps.empty()) throw InputError(path, "/steps: no output steps stored");
-              const io::StepData s = rr.read_step(steps.back());
-              const auto& broken = s.broken.empty() ? rr.model().family.precut : s.broken;
-              if (broken.empty())
-                throw InputError(path, "/steps/" + std::to_string(s.step) + "/broken: not stored");
-              const StepCracks sc = analyse_step(rr.model(), broken, s.step, s.time);
-              const auto lines = growth_lines(sc, false);
-              const std::string label =
-                  o->crack_labels.empty()
-                      ? std::filesystem::absolute(path).parent_path().filename().string()
-                      : o->crack_labels[k];
-              if (lines.empty()) spdlog::warn("{}: no crack growth at its last step", path);
-              for (std::size_t q = 0; q < lines.size(); ++q) {
-                Overlay ov;
-                ov.vertices = lines[q].vertices;
-                ov.color = palette[k % palette.size()];
-                ov.label = q == 0 ? label : std::string();
-                r.overlays.push_back(std::move(ov));
-              }
-            }
-            if (o->step >= 0) r.steps = std::to_string(o->step);
-            if (o->range.size() == 2) {
-              if (!(o->range[1] > o->range[0]))
-                throw InputError("ppm-post", "--range: need LO < HI");
-              r.range = std::make_pair(o->range[0], o->range[1]);
-            }
-            if (o->size.size() == 2) {
-              if (o->size[0] < 64 || o->size[1] < 64)
-                throw InputError("ppm-post", "--size: panels must be at least 64 x 64 pixels");
-              r.panel_width = static_cast<int>(o->size[0]);
-              r.panel_height = static_cast<int>(o->size[1]);
-            }
-            if (o->threshold.size() == 2) {
-              r.threshold_field = o->threshold[0];
-              try {
-                r.threshold_min = std::stod(o->threshold[1]);
-              } catch (const std::exception&) {
-                throw InputError("ppm-post",
-                                 "--threshold: '" + o->threshold[1] + "' is not a number");
-              }
-              r.threshold_max = o->threshold_max;
-            }
-            if (o->clip.size() == 6) {
-              std::array<double, 6> c;
-              std::copy(o->clip.begin(), o->clip.end(), c.begin());
-              if (c[3] == 0.0 && c[4] == 0.0 && c[5] == 0.0)
-                throw InputError("ppm-post", "--clip: the normal must not be zero");
-              r.clip = c;
-            }
-            render_figure(r);
-            return 0;
-          }};
+  return {
+      sub, [o]() {
+        RenderOptions r = o->r;
+        if (!o->crack_labels.empty() && o->crack_labels.size() != o->crack_paths.size())
+          throw InputError("ppm-post", "--crack-labels: one label per --crack-paths file (" +
+                                           std::to_string(o->crack_paths.size()) + "), got " +
+                                           std::to_string(o->crack_labels.size()));
+        // One colour per file, readable over the rainbow map and on the white label band.
+        static constexpr std::array<std::array<double, 3>, 6> palette{{{0.0, 0.0, 0.0},
+                                                                       {1.0, 0.0, 1.0},
+                                                                       {1.0, 0.5, 0.0},
+                                                                       {0.0, 0.7, 0.0},
+                                                                       {0.6, 0.3, 0.0},
+                                                                       {0.5, 0.5, 0.5}}};
+        for (std::size_t k = 0; k < o->crack_paths.size(); ++k) {
+          const std::string& path = o->crack_paths[k];
+          io::ResultsReader rr(path);
+          const auto steps = rr.steps();
+          if (steps.empty()) throw InputError(path, "/steps: no output steps stored");
+          const io::StepData s = rr.read_step(steps.back());
+          const auto& broken = s.broken.empty() ? rr.model().family.precut : s.broken;
+          if (broken.empty())
+            throw InputError(path, "/steps/" + std::to_string(s.step) + "/broken: not stored");
+          const StepCracks sc = analyse_step(rr.model(), broken, s.step, s.time);
+          const auto lines = growth_lines(sc, false);
+          const std::string label =
+              o->crack_labels.empty()
+                  ? std::filesystem::absolute(path).parent_path().filename().string()
+                  : o->crack_labels[k];
+          if (lines.empty()) spdlog::warn("{}: no crack growth at its last step", path);
+          for (std::size_t q = 0; q < lines.size(); ++q) {
+            Overlay ov;
+            ov.vertices = lines[q].vertices;
+            ov.color = palette[k % palette.size()];
+            ov.label = q == 0 ? label : std::string();
+            r.overlays.push_back(std::move(ov));
+          }
+        }
+        if (o->step >= 0) r.steps = std::to_string(o->step);
+        if (o->range.size() == 2) {
+          if (!(o->range[1] > o->range[0])) throw InputError("ppm-post", "--range: need LO < HI");
+          r.range = std::make_pair(o->range[0], o->range[1]);
+        }
+        if (o->window.size() == 4) {
+          if (!(o->window[1] > o->window[0] && o->window[3] > o->window[2]))
+            throw InputError("ppm-post", "--window: need XMIN < XMAX and YMIN < YMAX");
+          r.window = std::array<double, 4>{o->window[0], o->window[1], o->window[2], o->window[3]};
+        }
+        if (o->size.size() == 2) {
+          if (o->size[0] < 64 || o->size[1] < 64)
+            throw InputError("ppm-post", "--size: panels must be at least 64 x 64 pixels");
+          r.panel_width = static_cast<int>(o->size[0]);
+          r.panel_height = static_cast<int>(o->size[1]);
+        }
+        if (o->threshold.size() == 2) {
+          r.threshold_field = o->threshold[0];
+          try {
+            r.threshold_min = std::stod(o->threshold[1]);
+          } catch (const std::exception&) {
+            throw InputError("ppm-post", "--threshold: '" + o->threshold[1] + "' is not a number");
+          }
+          r.threshold_max = o->threshold_max;
+        }
+        if (o->clip.size() == 6) {
+          std::array<double, 6> c;
+          std::copy(o->clip.begin(), o->clip.end(), c.begin());
+          if (c[3] == 0.0 && c[4] == 0.0 && c[5] == 0.0)
+            throw InputError("ppm-post", "--clip: the normal must not be zero");
+          r.clip = c;
+        }
+        render_figure(r);
+        return 0;
+      }};
 }
 
 Command add_plot(CLI::App& app) {
