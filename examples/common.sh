@@ -33,6 +33,35 @@ run_pipeline() {  # run_pipeline SCENE OUT: pre, solve, post, summary.json
   fi
 }
 
+# Studies (NN-name/studies.sh, which set `here`, `out` and `bin`): study_run NAME ARGS...
+# runs run.sh ARGS into $out/NAME unless that case has a summary.json already;
+# study_panels PREFIX TITLE "L1|L2|L3" "W H" RUN... draws the runs' last steps as labelled
+# damage and pressure panels ($out/PREFIX-damage.png, -pressure.png) and leaves the files
+# and labels in study_files / study_labels for the study's own plots; study_draws tells
+# whether the build can draw at all (without VTK the studies only run).
+study_run() {
+  local name=$1
+  shift
+  [[ -f $out/$name/summary.json ]] && return 0
+  "$here/run.sh" --out "$out/$name" --bin "$bin" --threads "${THREADS:-2}" "$@" > /dev/null
+}
+study_draws() {  # whether this build's ppm-post draws (render and plot need VTK)
+  "$bin/ppm-post" --help | grep -q '^  render'
+}
+study_panels() {
+  local prefix=$1 title=$2 size=$4
+  IFS='|' read -r -a study_labels <<< "$3"
+  shift 4
+  study_files=()
+  for r in "$@"; do study_files+=("$out/$r/results.h5"); done
+  # shellcheck disable=SC2086 # size is "W H"
+  "$bin/ppm-post" render "${study_files[@]}" --labels "${study_labels[@]}" --field damage \
+    --size $size --title "$title: damage" -o "$out/$prefix-damage.png"
+  # shellcheck disable=SC2086
+  "$bin/ppm-post" render "${study_files[@]}" --labels "${study_labels[@]}" --field pressure \
+    --units kPa --size $size --title "$title: pressure" -o "$out/$prefix-pressure.png"
+}
+
 main() {
   local mode=base fracture_flow=true rule= split= extra=()
   out= bin=${PPM_BIN:-$root/build/release/tools} threads=

@@ -9,14 +9,13 @@
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
+source "$root/examples/common.sh"
 bin=${BIN:-$root/build/release/tools}
 out=${1:-$root/out/01-mode-i-studies}
 mkdir -p "$out"
 run() {  # NAME SPACING M
-  [[ -f $out/$1/summary.json ]] && return 0
-  "$here/run.sh" --no-fracture-flow --out "$out/$1" --bin "$bin" --threads "${THREADS:-2}" \
-    --set time.end=4000 --set time.step=50 --set output.every=10 \
-    --set geometry.spacing="$2" --set geometry.horizon_ratio="$3" > /dev/null
+  study_run "$1" --no-fracture-flow --set time.end=4000 --set time.step=50 \
+    --set output.every=10 --set geometry.spacing="$2" --set geometry.horizon_ratio="$3"
 }
 run delta-11.3mm 3.77e-3 3
 run delta-7.5mm 2.5e-3 3  # also the m study's m = 3
@@ -24,18 +23,11 @@ run delta-6mm 2.0e-3 3
 run m2 3.75e-3 2
 run m4 1.875e-3 4
 figures() {  # PREFIX TITLE "LABEL1|LABEL2|LABEL3" RUN...
-  local prefix=$1 title=$2
-  IFS='|' read -r -a labels <<< "$3"
-  shift 3
-  local files=()
-  for r in "$@"; do files+=("$out/$r/results.h5"); done
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field damage --size 500 500 \
-    --title "$title: damage" -o "$out/$prefix-damage.png"
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field pressure --units kPa \
-    --size 500 500 --title "$title: pressure" -o "$out/$prefix-pressure.png"
-  "$bin/ppm-post" plot "${files[@]}" --labels "${labels[@]}" --y reaction/top:1 \
+  study_draws || return 0
+  study_panels "$1" "$2" "$3" "500 500" "${@:4}"
+  "$bin/ppm-post" plot "${study_files[@]}" --labels "${study_labels[@]}" --y reaction/top:1 \
     --x-scale 2.35e-5 --y-scale 1e-3 --xlabel "u_y [mm]" --ylabel "reaction [kN/m]" \
-    --title "$title: loading curves" -o "$out/$prefix-load.svg"
+    --title "$2: loading curves" -o "$out/$1-load.svg"
 }
 figures delta "delta study, m = 3" "delta = 11.3 mm|delta = 7.5 mm|delta = 6 mm" \
   delta-11.3mm delta-7.5mm delta-6mm

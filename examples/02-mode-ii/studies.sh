@@ -10,14 +10,13 @@
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
+source "$root/examples/common.sh"
 bin=${BIN:-$root/build/release/tools}
 out=${1:-$root/out/02-mode-ii-studies}
 mkdir -p "$out"
 run() {  # NAME SPACING M
-  [[ -f $out/$1/summary.json ]] && return 0
-  "$here/run.sh" --no-fracture-flow --out "$out/$1" --bin "$bin" --threads "${THREADS:-2}" \
-    --set "time={end: 40, step: 0.5, beta3: 1.0}" --set output.every=10 \
-    --set geometry.spacing="$2" --set geometry.horizon_ratio="$3" > /dev/null
+  study_run "$1" --no-fracture-flow --set "time={end: 40, step: 0.5, beta3: 1.0}" \
+    --set output.every=10 --set geometry.spacing="$2" --set geometry.horizon_ratio="$3"
 }
 run delta-1.5mm 5.0e-4 3  # also the m study's m = 3
 run delta-1.2mm 4.0e-4 3
@@ -25,22 +24,15 @@ run delta-0.9mm 3.0e-4 3
 run m2 7.5e-4 2
 run m4 3.75e-4 4
 figures() {  # PREFIX TITLE "LABEL1|LABEL2|LABEL3" RUN...  (the last run: the finest)
-  local prefix=$1 title=$2
-  IFS='|' read -r -a labels <<< "$3"
-  shift 3
-  local files=()
-  for r in "$@"; do files+=("$out/$r/results.h5"); done
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field damage --size 500 400 \
-    --title "$title: damage" -o "$out/$prefix-damage.png"
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field pressure --units kPa \
-    --size 500 400 --title "$title: pressure" -o "$out/$prefix-pressure.png"
-  "$bin/ppm-post" plot "${files[@]}" --labels "${labels[@]}" --y reaction/top:0 \
+  study_draws || return 0
+  study_panels "$1" "$2" "$3" "500 400" "${@:4}"
+  "$bin/ppm-post" plot "${study_files[@]}" --labels "${study_labels[@]}" --y reaction/top:0 \
     --x-scale 1e-3 --y-scale 1e-3 --xlabel "u_x [mm]" --ylabel "reaction [kN/m]" \
-    --title "$title: loading curves" -o "$out/$prefix-load.svg"
+    --title "$2: loading curves" -o "$out/$1-load.svg"
   # The paths on the finest run's damage, zoomed on the notch tip (40, 30) mm.
-  "$bin/ppm-post" render "${files[-1]}" --field damage --size 700 700 \
-    --window 0.036 0.046 0.024 0.034 --crack-paths "${files[@]}" --crack-labels "${labels[@]}" \
-    --title "$title: crack paths" -o "$out/$prefix-paths.png"
+  "$bin/ppm-post" render "${study_files[-1]}" --field damage --size 700 700 \
+    --window 0.036 0.046 0.024 0.034 --crack-paths "${study_files[@]}" \
+    --crack-labels "${study_labels[@]}" --title "$2: crack paths" -o "$out/$1-paths.png"
 }
 figures delta "delta study, m = 3" "delta = 1.5 mm|delta = 1.2 mm|delta = 0.9 mm" \
   delta-1.5mm delta-1.2mm delta-0.9mm

@@ -11,17 +11,15 @@
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
+source "$root/examples/common.sh"
 bin=${BIN:-$root/build/release/tools}
 out=${1:-$root/out/03-wing-cracks-studies}
 mkdir -p "$out"
 run() {  # NAME KEY=VALUE...
-  local name=$1
+  local name=$1 sets=()
   shift
-  [[ -f $out/$name/summary.json ]] && return 0
-  local sets=()
   for kv in "$@"; do sets+=(--set "$kv"); done
-  "$here/run.sh" --smoke --out "$out/$name" --bin "$bin" --threads "${THREADS:-2}" \
-    "${sets[@]}" > /dev/null
+  study_run "$name" --smoke "${sets[@]}"
 }
 run base
 run suction-100kPa initial.suction=1.0e5
@@ -29,19 +27,11 @@ run suction-200kPa initial.suction=2.0e5
 run k-1e-14 materials.soil.fluid.permeability=1.0e-14
 run k-1e-13 materials.soil.fluid.permeability=1.0e-13
 figures() {  # PREFIX TITLE "LABEL1|LABEL2|LABEL3" RUN...
-  local prefix=$1 title=$2
-  IFS='|' read -r -a labels <<< "$3"
-  shift 3
-  local files=()
-  for r in "$@"; do files+=("$out/$r/results.h5"); done
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field damage --size 350 600 \
-    --title "$title: damage" -o "$out/$prefix-damage.png"
-  "$bin/ppm-post" render "${files[@]}" --labels "${labels[@]}" --field pressure --units kPa \
-    --size 350 600 --title "$title: pressure" -o "$out/$prefix-pressure.png"
-  "$bin/ppm-post" plot "${files[@]}" --labels "${labels[@]}" --y reaction/top:1 \
+  study_draws || return 0
+  study_panels "$1" "$2" "$3" "350 600" "${@:4}"
+  "$bin/ppm-post" plot "${study_files[@]}" --labels "${study_labels[@]}" --y reaction/top:1 \
     --x-scale 7.75e-4 --y-scale -1e-3 --xlabel "grip displacement [mm]" \
-    --ylabel "compressive load [kN/m]" --title "$title: loading curves" \
-    -o "$out/$prefix-load.svg"
+    --ylabel "compressive load [kN/m]" --title "$2: loading curves" -o "$out/$1-load.svg"
 }
 figures suction "initial suction study" "50 kPa|100 kPa|200 kPa" base suction-100kPa \
   suction-200kPa

@@ -105,6 +105,33 @@ TEST(ExampleSmoke, DryingCracks3dTensileRule) {
 // temporal error partly cancels at the larger steps). The default undrained split is not
 // used here: on this column its pressure at T_v = 0.5 is not monotone in dt (series error
 // 0.178, 0.144, 0.204, 0.066; against the finest run 0.51, 0.43, 0.59).
+// Example 3's studies script (the cheapest of the three studies.sh; they share
+// examples/common.sh's study_run/study_panels): five smoke-size runs, the figures, and the
+// physics the README reports: the higher the initial suction, the later the wings start
+// and the fewer bonds break (55, 14, 9 measured); the sealed specimen does not feel k.
+TEST(ExampleStudies, WingCrackSuctionAndPermeability) {
+  const fs::path out = scratch("03-wing-cracks-studies");
+  const std::string cmd = "BIN=" + std::string(PPM_TOOLS_DIR) + " THREADS=2 bash " +
+                          std::string(PPM_SOURCE_DIR) + "/examples/03-wing-cracks/studies.sh " +
+                          out.string() + " > " + (out / "studies.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\nsee " << (out / "studies.log");
+  auto bonds = [&](const std::string& run) {
+    return read_json(out / run / "summary.json")["broken_bonds"].get<double>();
+  };
+  const double b50 = bonds("base"), b100 = bonds("suction-100kPa"), b200 = bonds("suction-200kPa");
+  std::cout << "broken bonds at 50 / 100 / 200 kPa: " << b50 << " / " << b100 << " / " << b200
+            << "\n";
+  EXPECT_GT(b50, 2 * b100);
+  EXPECT_GE(b100, b200);
+  EXPECT_GT(b200, 0.0);
+  for (const char* k : {"k-1e-14", "k-1e-13"}) EXPECT_NEAR(bonds(k), b50, 0.1 * b50) << k;
+  const bool vtk = fs::exists(out / "base" / "damage.png");  // a build with VTK draws
+  for (const char* f :
+       {"suction-damage.png", "suction-pressure.png", "suction-load.svg", "permeability-damage.png",
+        "permeability-pressure.png", "permeability-load.svg"})
+    if (vtk) EXPECT_TRUE(fs::exists(out / f)) << f;
+}
+
 TEST(Study, TerzaghiFixedStressConvergesInTheTimeStep) {
   const fs::path out = scratch("terzaghi-dt");
   const std::string cmd = std::string(PPM_TOOLS_DIR) + "/ppm-study run " + PPM_SOURCE_DIR +
