@@ -261,34 +261,35 @@ TEST(FractureEnergy, SteadyCrackGrowthOrdinaryM4) {
 }
 
 // 3D: a periodic slab of 2m + 1 layers. Benchmark-sized, so disabled in the suite:
-// tests/bench/strip3d.sh runs it. Measured (2026-12-24, 1 thread, G(Delta) measured): the
-// ordinary model with grips of delta does not run along the line either: at m = 3 the
-// crack advances 3 columns (to 15.5 d) while the bonds along both grip edges break ahead
-// of it (x = 16-42 d, at G = 1.21 G_c), then the far end's corners; at m = 2 the same
-// after 2 columns (the 2D strip runs straight at m = 3 and 4 with these grips). With grips
-// of one row it arrests after its first column (G climbs to 1.6 G_c). The correspondence
-// model (grips of one row) runs straight at m = 3: 108 samples, D / (G_c da) = 1.225,
-// bonds 1.043, running load 1.244 G_c (670 s, closed-form G(Delta)), as the 2D strip at
-// m = 3; at m = 2 it arrests.
+// tests/bench/strip3d.sh runs it. Measured (2026-12-24, 1 thread, G(Delta) measured):
+// - The ordinary model with grips of delta does not run along the line: at m = 3 the crack
+//   advances 3 columns (to 15.5 d) while the bonds along both grip edges break ahead of it
+//   (x = 16-42 d, at G = 1.21 G_c), then the far end's corners; at m = 2 the same after 2
+//   columns (the 2D strip runs straight at m = 3 and 4 with these grips). With grips of one
+//   row it arrests after its first column (G climbs to 1.6 G_c).
+// - The correspondence model runs straight. On a narrower slab, 4m rows (in 2D that moves D
+//   by -1.9 / -2.5 % at m = 3 / 4 against 6m rows, and halves the points): m = 3 (3,024
+//   points): D / (G_c da) = 1.188, bonds 1.068, running load 1.194 (132 s); **m = 4 (6,912
+//   points, 257 bonds a point): D / (G_c da) = 1.099, bonds 1.048, running load 1.101, 130
+//   samples, 126 of 35,037 broken bonds off the line (1,768 s)** — within the 15 %,
+//   as the 2D strip at m = 4. (6m rows at m = 3: 1.225, bonds 1.043, 670 s.)
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
   // pcg_bond (matrix-free): the LPS tangent at m = 3 (6,804 points) took 3.1 GB and was
   // refactorized every Newton iteration with CHOLMOD.
-  for (const int m : {2, 3}) {
-    const auto r = run_strip(
-        {.m = m, .dim = 3, .model = "ordinary_elastic", .linear = "pcg_bond", .grip_rows = m});
-    std::cout << "3D ordinary strip m = " << m << ", grips of delta: " << r.points << " points, "
-              << r.samples << " samples, D / (G_c da) = " << r.d_per_length / kGc
+  auto report = [](const std::string& what, const StripResult& r) {
+    std::cout << "3D strip, " << what << ": " << r.points << " points, " << r.samples
+              << " samples, D / (G_c da) = " << r.d_per_length / kGc
               << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
-              << ", running load G / G_c = " << r.drive << ", " << r.off_line
-              << " bonds broken off the line (" << r.seconds << " s)\n";
-  }
-  // The correspondence model on the same slab at m = 3, for comparison.
-  const auto c = run_strip({.m = 3, .dim = 3, .linear = "pcg_bond"});
-  std::cout << "3D correspondence strip m = 3: " << c.samples
-            << " samples, D / (G_c da) = " << c.d_per_length / kGc
-            << ", sum w V V / (G_c da) = " << c.bonds_per_length / kGc
-            << ", running load G / G_c = " << c.drive << ", " << c.off_line
-            << " bonds broken off the line (" << c.seconds << " s)\n";
+              << ", running load G / G_c = " << r.drive << ", " << r.off_line << " of " << r.broken
+              << " broken bonds off the line (" << r.seconds << " s)" << std::endl;
+  };
+  report(
+      "ordinary, m = 3, grips of delta",
+      run_strip(
+          {.m = 3, .dim = 3, .model = "ordinary_elastic", .linear = "pcg_bond", .grip_rows = 3}));
+  for (const int m : {3, 4})
+    report("correspondence, m = " + std::to_string(m) + ", 4m rows",
+           run_strip({.m = m, .rows_per_m = 4, .dim = 3, .linear = "pcg_bond"}));
 }
 
 }  // namespace
