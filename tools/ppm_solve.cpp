@@ -53,6 +53,9 @@ class LogObserver final : public ppm::simulation::Observer {
     spdlog::warn("cut-back at t = {:.6g} s: dt -> {:.4g} s ({})", t, dt, why);
   }
   void on_warning(const std::string& m) override { spdlog::warn("{}", m); }
+  void on_rejected(double t, double dt, const std::string& why) override {
+    spdlog::debug("adaptive step rejected at t = {:.6g} s: dt -> {:.4g} s ({})", t, dt, why);
+  }
   void finish() { progress_.finish(); }
 
  private:
@@ -125,6 +128,11 @@ int main(int argc, char** argv) {
     spdlog::info("memory estimate: {}", estimate.describe());
 #ifdef PPM_WITH_MPI
     if (mpi && mpi->size() > 1) {
+      if (scene.time.adaptive_max_step > 0.0)
+        throw ppm::InputError({ppm::Diagnostic{
+            scene.file, 0, 0, "time.adaptive",
+            "adaptive steps are not in distributed runs yet: run on one process or use fixed "
+            "steps"}});
       ppm::parallel::check_supported(scene, !restart.empty());
       ppm::parallel::ParallelSimulation psim(scene, model, threads > 0 ? threads : 1);
       LogObserver observer;
@@ -175,11 +183,14 @@ int main(int argc, char** argv) {
     observer.finish();
     spdlog::info(
         "done: {} steps in {:.2f} s ({} Newton iterations, {} factorizations, {} GMRES iterations, "
-        "{} cut-backs), "
+        "{} cut-backs{}), "
         "{} bonds broken, dissipated {:.4g} J, external work {:.4g} J",
         summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
-        summary.linear_iterations, summary.cutbacks, summary.broken_bonds,
-        summary.dissipated_energy, summary.external_work);
+        summary.linear_iterations, summary.cutbacks,
+        scene.time.adaptive_max_step > 0.0
+            ? ", " + std::to_string(summary.rejected_steps) + " adaptive steps rejected"
+            : std::string(),
+        summary.broken_bonds, summary.dissipated_energy, summary.external_work);
     if (summary.mechanics_times.total() > 0.0)
       spdlog::info("time in mechanics: {}", summary.mechanics_times.describe());
     if (summary.flow_times.total() > 0.0)

@@ -954,6 +954,8 @@ const Schema<PhysicsSpec>& physics_schema() {
       enumeration<PhysicsSpec, ApertureChoice>(
           "aperture", [](auto& p) -> auto& { return p.aperture; },
           {{"normal", ApertureChoice::normal}, {"paper", ApertureChoice::paper}}),
+      number<PhysicsSpec>("aperture_floor", [](auto& p) -> auto& { return p.aperture_floor; },
+                          {.check = in_range(0, 1, false, false)}),
       enumeration<PhysicsSpec, WaterForceRule>(
           "water_force", [](auto& p) -> auto& { return p.water_force; },
           {{"consistent", WaterForceRule::consistent}, {"paper", WaterForceRule::paper}}),
@@ -1063,6 +1065,20 @@ const Schema<BoundaryConditionSpec>& bc_schema() {
 
 // ================================================================ time, solver, output
 
+/// time.adaptive: emitted only when on (max_step 0 means fixed steps and reads back as an
+/// error).
+Field<TimeSpec> adaptive_section() {
+  Field<TimeSpec> f = section<TimeSpec>(
+      "adaptive",
+      {number<TimeSpec>("max_step", [](auto& t) -> auto& { return t.adaptive_max_step; },
+                        {.check = positive()}),
+       number<TimeSpec>("pressure_tolerance",
+                        [](auto& t) -> auto& { return t.adaptive_pressure_tolerance; },
+                        {.check = nonnegative()})});  // 0: automatic
+  f.emitted = [](const TimeSpec& t) { return t.adaptive_max_step > 0.0; };
+  return f;
+}
+
 const Schema<TimeSpec>& time_schema() {
   static const Schema<TimeSpec> s{
       number<TimeSpec>("end", [](auto& t) -> auto& { return t.end; },
@@ -1081,6 +1097,7 @@ const Schema<TimeSpec>& time_schema() {
           "staggered", [](auto& t) -> auto& { return t.staggered; }),
       integer<TimeSpec>("max_staggered", [](auto& t) -> auto& { return t.max_staggered; },
                         {.check = at_least(1)}),
+      adaptive_section(),
   };
   return s;
 }
@@ -1420,6 +1437,23 @@ void validate_physics(Context& c, Scene& sc) {
   if (c.has("time.end") && c.has("time.step") && t.step > 0 && t.end > 0 && t.end < t.step)
     c.error(c.mark("time.end"), "time.end",
             "end " + format_number(t.end) + " is shorter than one step " + format_number(t.step));
+  if (t.adaptive_max_step > 0.0 && t.step > 0.0 && t.adaptive_max_step < t.step)
+    c.error(c.mark("time.adaptive.max_step"), "time.adaptive.max_step",
+            "max_step " + format_number(t.adaptive_max_step) + " is shorter than the base step " +
+                format_number(t.step) + " (adaptive steps span whole base steps)");
+  if (c.has("time.adaptive") && !c.has("time.adaptive.max_step"))
+    c.error(c.mark("time.adaptive"), "time.adaptive",
+            "adaptive steps need max_step, the longest step [s]");
+  if (t.adaptive_max_step > 0.0 && t.step > 0.0 && t.adaptive_max_step >= 2.0 * t.step &&
+      sc.output.every == 1)
+    c.warn(c.mark("time.adaptive"), "time.adaptive",
+           "output.every is 1: steps land on every output step, so they stay at the base "
+           "step; set output.every to a multiple of max_step / step");
+  if (t.adaptive_max_step > 0.0 && sc.physics.inertia)
+    c.error(c.mark("time.adaptive"), "time.adaptive",
+            "adaptive steps control the pressure's time error of a quasi-static scene; with "
+            "physics.inertia: true the dynamics would need their own error control (use fixed "
+            "steps)");
   if (t.beta2 < 0.5)
     c.error(c.mark("time.newmark.beta2"), "time.newmark.beta2",
             "Newmark needs beta1 >= beta2 >= 0.5 for unconditional stability, got beta2 = " +

@@ -218,6 +218,9 @@ struct PhysicsSpec {
   material::StabilizationForm stabilization = material::StabilizationForm::dimensionless;
   VolumeRateRule volume_rate = VolumeRateRule::beta3;
   ApertureChoice aperture = ApertureChoice::normal;
+  /// physics.aperture_floor: the residual aperture of a closed fracture in the flow, a_f >=
+  /// aperture_floor * d (physics::FractureFlowOptions::aperture_floor; docs/numerics.md).
+  double aperture_floor = 1e-6;
   WaterForceRule water_force = WaterForceRule::consistent;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };
@@ -256,6 +259,13 @@ struct TimeSpec {
   int max_cutbacks = 6;             ///< halvings of a failing step
   bool staggered = false;           ///< re-solve after bonds break until none breaks
   int max_staggered = 50;
+  /// time.adaptive (design §6.4; docs/numerics.md, "Adaptive time steps"): 0 = fixed
+  /// steps. Otherwise each step spans k base steps, 1 <= k <= max_step / step, k grown or
+  /// shrunk by the pressure's local error estimate, back to 1 whenever bonds break (a longer
+  /// step that breaks bonds is redone at the base step), and every step lands on the
+  /// output and checkpoint steps of the base grid. Quasi-static scenes only.
+  double adaptive_max_step = 0.0;            ///< [s], a multiple of step (rounded down)
+  double adaptive_pressure_tolerance = 0.0;  ///< [Pa]; 0: 1e-3 max(max |p_0|, 1 kPa)
 };
 
 enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };

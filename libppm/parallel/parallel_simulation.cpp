@@ -650,6 +650,7 @@ struct ParallelSimulation::Impl {
     opt.scale = s.physics.fracture_scale == io::FractureScaleRule::paper
                     ? physics::FractureScale::paper
                     : physics::FractureScale::band;
+    opt.aperture_floor = s.physics.aperture_floor;
     opt.aperture_rule = s.physics.aperture == io::ApertureChoice::paper
                             ? physics::ApertureRule::paper
                             : physics::ApertureRule::normal_opening;
@@ -1725,6 +1726,8 @@ struct ParallelSimulation::Impl {
     c.scalars["dt_current"] = dt_current;
     c.scalars["level"] = level;
     c.scalars["successes_at_level"] = successes_at_level;
+    // The serial schema's adaptive-step controller: distributed runs take fixed steps.
+    c.scalars["adaptive_k"] = 1.0;
     return c;
   }
 

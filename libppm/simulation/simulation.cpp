@@ -327,6 +327,16 @@ struct Simulation::Impl {
   double dt_current = 0.0;
   int level = 0;
   int successes_at_level = 0;
+  // Adaptive steps (time.adaptive, run()): base steps in the next step (checkpointed), and,
+  // set by run() for each step, the longest step that may break bonds or exceed the
+  // pressure tolerance without being rejected (advance()), and the tolerance [Pa].
+  Index adapt_k = 1;
+  double adapt_dt_limit = std::numeric_limits<double>::infinity();
+  double pressure_tolerance = 0.0;
+  // Why advance() rejected its last step under adapt_dt_limit, and the error ratio then.
+  enum class Rejected { no, breakage, pressure_error };
+  Rejected rejected = Rejected::no;
+  double rejected_error_ratio = 0.0;
 
   Impl(const io::Scene& s, const io::Model& m, int threads) : scene(s), model(m) {
     dim = s.dimension;
@@ -687,6 +697,7 @@ struct Simulation::Impl {
     opt.scale = s.physics.fracture_scale == io::FractureScaleRule::paper
                     ? physics::FractureScale::paper
                     : physics::FractureScale::band;
+    opt.aperture_floor = s.physics.aperture_floor;
     opt.aperture_rule = s.physics.aperture == io::ApertureChoice::paper
                             ? physics::ApertureRule::paper
                             : physics::ApertureRule::normal_opening;
@@ -1143,9 +1154,10 @@ struct Simulation::Impl {
     for (const auto& pc : pressure_bc) p_tilde[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
     std::fill(deps.begin(), deps.end(), 0.0);
     if (!flow_stage(dt, t1, why)) return false;
+    StepReport rep;
+    if (pressure_tolerance > 0.0 && !accept_pressure_error(dt, rep, why)) return false;
     commit_flow(dt);
     t = t1;
-    StepReport rep;
     rep.newton_iterations_flow = flow_iterations;
     rep.factorizations = flow_factorizations;
     rep.linear_iterations = flow_linear_iterations;
@@ -1157,6 +1169,7 @@ struct Simulation::Impl {
   }
 
   bool advance(double dt, std::string* why) {
+    rejected = Rejected::no;
     if (rigid) return advance_rigid(dt, why);
     const auto t0 = Clock::now();
     const double t1 = t + dt;
@@ -1258,6 +1271,17 @@ struct Simulation::Impl {
       if (!fracture) break;
       const Index n_new = break_bonds();
       new_total += n_new;
+      if (n_new > 0 && dt > adapt_dt_limit) {
+        // time.adaptive: breakage is resolved at the base step (run() redoes this one).
+        if (why) {
+          std::ostringstream os;
+          os << n_new << " bonds broke in a step of " << dt << " s longer than the base step";
+          *why = os.str();
+        }
+        rejected = Rejected::breakage;
+        revert_bonds();
+        return false;
+      }
       if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
       rep.staggered_solves++;
       mech->update_bonds(broken);
@@ -1286,6 +1310,10 @@ struct Simulation::Impl {
       rep.factorizations += flow_factorizations;
       rep.linear_iterations += flow_linear_iterations;
       if (split == io::SplitScheme::fixed_stress && !couple(dt, t1, r0_step, rep, why)) {
+        revert_bonds();
+        return false;
+      }
+      if (pressure_tolerance > 0.0 && !accept_pressure_error(dt, rep, why)) {
         revert_bonds();
         return false;
       }
@@ -1344,6 +1372,42 @@ struct Simulation::Impl {
     rep.wall_seconds = seconds_since(t0);
     last = rep;
     return true;
+  }
+
+  /// time.adaptive: the local error of the step's pressures over the tolerance. The
+  /// beta3 rule is first order (backward Euler at beta3 = 1), its local error about
+  /// dt^2 |p''| / 2 = dt |pdot_n+1 - pdot_n| / 2: half the gap between the new pressure
+  /// and its linear extrapolation p_n + dt pdot_n, the largest over the free bulk unknowns
+  /// and the fracture unknowns that existed at t_n (docs/numerics.md, "Adaptive time
+  /// steps"). Called after the flow stage, before commit_flow().
+  double pressure_error_ratio(double dt) const {
+    double e = 0.0;
+    for (Index i = 0; i < n_points; ++i)
+      if (!flow_cons_bulk[i]) e = std::max(e, std::abs(p_new[i] - p[i] - dt * pdot[i]));
+    if (ff) {
+      const Index nf0 = std::min(static_cast<Index>(pf.size()), static_cast<Index>(pf_new.size()));
+      const auto& fp = ff->fracture_points();
+      for (Index f = 0; f < nf0; ++f)
+        if (fbc_of_point[fp[f]] < 0)
+          e = std::max(e, std::abs(pf_new[f] - pf_n_step[f] - dt * pfdot[f]));
+    }
+    return 0.5 * e / pressure_tolerance;
+  }
+
+  /// time.adaptive: the step's error ratio into rep; false (rejected) when a step longer
+  /// than adapt_dt_limit misses the tolerance.
+  bool accept_pressure_error(double dt, StepReport& rep, std::string* why) {
+    rep.error_ratio = pressure_error_ratio(dt);
+    if (dt <= adapt_dt_limit || rep.error_ratio <= 1.0) return true;
+    if (why) {
+      std::ostringstream os;
+      os << "local pressure error " << rep.error_ratio * pressure_tolerance
+         << " Pa above the tolerance " << pressure_tolerance << " Pa (dt = " << dt << " s)";
+      *why = os.str();
+    }
+    rejected = Rejected::pressure_error;
+    rejected_error_ratio = rep.error_ratio;
+    return false;
   }
 
   /// Fixed-stress coupling iterations on the updated bonds: mechanics at the latest flow
@@ -1645,6 +1709,7 @@ struct Simulation::Impl {
     c.scalars["dt_current"] = dt_current;
     c.scalars["level"] = level;
     c.scalars["successes_at_level"] = successes_at_level;
+    c.scalars["adaptive_k"] = static_cast<double>(adapt_k);
     // The kept factorizations (Krylov reuse: the iterates depend on them), so that a
     // restarted run refactorizes the same matrices and continues bitwise.
     put_predictor(c, "predictor_u", u_pred);
@@ -1807,6 +1872,8 @@ struct Simulation::Impl {
     dt_current = scalar("dt_current");
     level = static_cast<int>(scalar("level"));
     successes_at_level = static_cast<int>(scalar("successes_at_level"));
+    // Checkpoints written before time.adaptive existed have no adaptive_k: start at 1.
+    adapt_k = c.scalars.count("adaptive_k") ? static_cast<Index>(scalar("adaptive_k")) : 1;
     mech->update_bonds(broken);
     update_preconditioner();
     update_fragments();
@@ -2100,11 +2167,61 @@ RunSummary Simulation::run(const RunOptions& options) {
     writer->checkpoint(history, s.make_checkpoint(note));
     last_checkpoint = Clock::now();
   };
+  // time.adaptive: steps of k base steps (k <= k_max) at cut-back level 0, landing on the
+  // output, checkpoint and last steps; the controller (after each accepted step below)
+  // grows k by the pressure's error estimate, and a longer step that breaks bonds or
+  // misses the tolerance is rejected in advance() and redone shorter.
+  const bool adaptive = scene.time.adaptive_max_step > 0.0;
+  const Index k_max =
+      adaptive
+          ? std::max<Index>(
+                1, static_cast<Index>(std::floor(scene.time.adaptive_max_step / dt_nominal + 1e-9)))
+          : 1;
+  if (adaptive && s.fluid) {
+    s.pressure_tolerance = scene.time.adaptive_pressure_tolerance;
+    if (!(s.pressure_tolerance > 0.0)) {
+      double pmax = 0.0;
+      for (const double v : s.p) pmax = std::max(pmax, std::abs(v));
+      s.pressure_tolerance = 1e-3 * std::max(pmax, 1e3);
+    }
+  }
+  if (adaptive) {
+    std::ostringstream os;
+    os << "adaptive steps: 1 to " << k_max << " base steps of " << dt_nominal << " s";
+    if (s.fluid) os << ", local pressure error <= " << s.pressure_tolerance << " Pa";
+    os << "; bonds break only in base steps";
+    obs.on_start(os.str());
+  }
   while (s.step < n_steps) {
-    const double t_next_grid = std::min(t_end, static_cast<double>(s.step + 1) * dt_nominal);
-    const double dt_try = std::min(dt, t_next_grid - s.t);
+    Index k = 1;  // base steps in this step
+    if (adaptive && level == 0) {
+      const Index every = std::max<Index>(1, scene.output.every);
+      k = std::min(
+          {std::max<Index>(1, s.adapt_k), k_max, n_steps - s.step, every - s.step % every});
+      if (scene.output.checkpoint_every > 0)
+        k = std::min<Index>(k, scene.output.checkpoint_every -
+                                   s.step % static_cast<Index>(scene.output.checkpoint_every));
+    }
+    s.adapt_dt_limit =
+        adaptive ? dt_nominal * (1.0 + 1e-9) : std::numeric_limits<double>::infinity();
+    const double t_next_grid = std::min(t_end, static_cast<double>(s.step + k) * dt_nominal);
+    const double dt_try = k > 1 ? t_next_grid - s.t : std::min(dt, t_next_grid - s.t);
     std::string why;
-    if (!s.advance(dt_try, &why)) {
+    const bool ok = s.advance(dt_try, &why);
+    if (!ok && k > 1) {
+      // A longer step rejected: bonds broke in it (redo at the base step) or its error
+      // or a stage failed (halve it, or shrink by the error estimate when there is one).
+      ++summary.rejected_steps;
+      using Rejected = Impl::Rejected;
+      Index next = s.rejected == Rejected::breakage ? 1 : k / 2;
+      if (s.rejected == Rejected::pressure_error)
+        next = static_cast<Index>(std::floor(
+            static_cast<double>(k) * std::max(0.25, 0.8 / std::sqrt(s.rejected_error_ratio))));
+      s.adapt_k = std::max<Index>(1, next);
+      obs.on_rejected(s.t, static_cast<double>(s.adapt_k) * dt_nominal, why);
+      continue;
+    }
+    if (!ok) {
       ++summary.cutbacks;
       ++level;
       if (level > scene.time.max_cutbacks) {
@@ -2142,7 +2259,21 @@ RunSummary Simulation::run(const RunOptions& options) {
     detached_reported = std::max(detached_reported, rep.detached_points);
     const bool on_grid = std::abs(s.t - t_next_grid) <= 1e-9 * dt_nominal;
     if (on_grid) {
-      ++s.step;
+      s.step += k;
+    }
+    if (adaptive && level == 0 && on_grid) {
+      // The step controller: back to the base step after breakage; otherwise the error
+      // ratio r ~ dt^2 of the first-order scheme sets the next k = k 0.8 / sqrt(r) (dry
+      // scenes have no time error: r = 0), at most doubling or quartering per step. A step
+      // shortened to land on an output step keeps the k it was planned with.
+      Index next = 1;
+      if (rep.new_broken_bonds == 0) {
+        const double r = rep.error_ratio;
+        const double grow = r > 0.0 ? std::clamp(0.8 / std::sqrt(r), 0.25, 2.0) : 2.0;
+        next = static_cast<Index>(std::floor(static_cast<double>(k) * grow));
+        if (k < s.adapt_k && r <= 1.0) next = std::max(next, s.adapt_k);
+      }
+      s.adapt_k = std::clamp<Index>(next, 1, k_max);
     }
     rep.step = s.step;
     s.last = rep;

@@ -46,6 +46,9 @@ struct StepReport {
   Index detached_points = 0;
   double residual = 0.0;
   double wall_seconds = 0.0;
+  /// time.adaptive: the step's local pressure error estimate over its tolerance
+  /// (Simulation::Impl::pressure_error_ratio; 0 without fluid or adaptive steps).
+  double error_ratio = 0.0;
 };
 
 class Observer {
@@ -55,6 +58,9 @@ class Observer {
   virtual void on_step(const StepReport& /*report*/, double /*end_time*/) {}
   virtual void on_cutback(double /*time*/, double /*new_dt*/, const std::string& /*why*/) {}
   virtual void on_warning(const std::string& /*message*/) {}
+  /// time.adaptive: a step longer than the base step was rejected (bonds broke in it, its
+  /// pressure error exceeded the tolerance, or a stage failed) and is redone with `new_dt`.
+  virtual void on_rejected(double /*time*/, double /*new_dt*/, const std::string& /*why*/) {}
 };
 
 struct RunOptions {
@@ -81,6 +87,8 @@ struct RunSummary {
   double end_time = 0.0;
   Index broken_bonds = 0;
   int cutbacks = 0;
+  /// time.adaptive: longer steps rejected and redone shorter (not cut-backs).
+  int rejected_steps = 0;
   /// Steps solved with the explicit fracture load after the implicit predictor stagnated.
   int explicit_fracture_steps = 0;
   /// Points on fragments cut off from every support at the end (StepReport).

@@ -3,7 +3,8 @@
 # and the correspondence model at m = 3 and 4
 # (FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary in
 # tests/verification/test_fracture_energy.cpp: too slow for the suite). Usage:
-#   tests/bench/strip3d.sh [BUILD_DIR] [THREADS]
+#   tests/bench/strip3d.sh [BUILD_DIR] [THREADS] [m5]
+# (m5: the correspondence model at m = 5 instead, FractureEnergy.DISABLED_SteadyCrackGrowth3DCorrespondenceM5)
 # What it measured is in the test's comment (tests/verification/test_fracture_energy.cpp):
 # 2026-12-24: the ordinary model arrests with grips of one row and breaks along the grip
 # edges with grips of delta (m = 3: 250 s at 1 thread); the correspondence model runs
@@ -11,5 +12,7 @@
 set -euo pipefail
 build=${1:-build/release}
 export OMP_NUM_THREADS=${2:-2}
+filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary'
+[[ ${3:-} == m5 ]] && filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DCorrespondenceM5'
 exec "$build/tests/verification/test_verification_long" --gtest_also_run_disabled_tests \
-  --gtest_filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary'
+  --gtest_filter="$filter"

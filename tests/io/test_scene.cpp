@@ -268,7 +268,26 @@ TEST(Scene, ResolvedYamlRoundTripsToAnEqualScene) {
       }
     EXPECT_EQ(a.output.fields, b.output.fields);
     EXPECT_EQ(a.time.end, b.time.end);
+    EXPECT_EQ(a.time.adaptive_max_step, b.time.adaptive_max_step);
+    EXPECT_EQ(a.time.adaptive_pressure_tolerance, b.time.adaptive_pressure_tolerance);
   }
+  // time.adaptive is written only when on (consolidation_flow.yaml has it).
+  const Scene c =
+      load_scene(std::string(PPM_SOURCE_DIR) + "/tests/scenes/valid/consolidation_flow.yaml");
+  EXPECT_EQ(c.time.adaptive_max_step, 50.0);
+  EXPECT_EQ(c.time.adaptive_pressure_tolerance, 200.0);
+  EXPECT_NE(resolved_scene_yaml(c).find("adaptive"), std::string::npos);
+  EXPECT_EQ(resolved_scene_yaml(parse_scene_text(kMinimal, "")).find("adaptive"),
+            std::string::npos);
+  EXPECT_TRUE(c.warnings.empty());
+  // Adaptive steps with output.every = 1 (the default) cannot grow: a warning says so.
+  std::string a = kMinimal;
+  a.replace(a.find("time: {end: 1, step: 0.1}"), 25,
+            "time: {end: 1, step: 0.1, adaptive: {max_step: 0.4}}");
+  const Scene sa = parse_scene_text(a, "a.yaml");
+  ASSERT_EQ(sa.warnings.size(), 1u);
+  EXPECT_NE(sa.warnings[0].find("time.adaptive: output.every is 1"), std::string::npos)
+      << sa.warnings[0];
 }
 
 TEST(Scene, AlternativeKeysResolve) {

@@ -26,3 +26,5 @@ ppm_add_test(test_initial_state SOURCES test_initial_state.cpp LIBS ppm::simulat
 # velocity (64) oscillates (issue 4).
 ppm_add_test(test_volume_rate SOURCES test_volume_rate.cpp LIBS ppm::simulation
              LABELS unit verification)
+# time.adaptive: breakage in base steps, output steps, restarts (design §6.4).
+ppm_add_test(test_adaptive SOURCES test_adaptive.cpp LIBS ppm::simulation LABELS unit verification)

@@ -292,5 +292,17 @@ TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
            run_strip({.m = m, .rows_per_m = 4, .dim = 3, .linear = "pcg_bond"}));
 }
 
+// The third m of the 3D correspondence strip (13,200 points, ~515 bonds a point: hours at
+// one thread): run by tests/bench/strip3d.sh m5.
+TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DCorrespondenceM5) {
+  const StripResult r = run_strip({.m = 5, .rows_per_m = 4, .dim = 3, .linear = "pcg_bond"});
+  std::cout << "3D strip, correspondence, m = 5, 4m rows: " << r.points << " points, " << r.samples
+            << " samples, D / (G_c da) = " << r.d_per_length / kGc
+            << ", sum w V V / (G_c da) = " << r.bonds_per_length / kGc
+            << ", running load G / G_c = " << r.drive << ", " << r.off_line << " of " << r.broken
+            << " broken bonds off the line (" << r.seconds << " s)" << std::endl;
+  EXPECT_NEAR(r.d_per_length / kGc, 1.0, 0.15);
+}
+
 }  // namespace
 }  // namespace ppm::test

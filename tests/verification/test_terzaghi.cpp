@@ -123,6 +123,78 @@ TEST(Terzaghi, FixedStressProfilesMatchTheSeriesWithin2Percent) {
   EXPECT_GT(e_coarse[0], 1.3 * errors[2]);
 }
 
+// Adaptive steps (time.adaptive): the local error control of the pressure. The column
+// (80 rows, fixed-stress split) from dt0 = 1e-3 t_c to T_v = 0.5 with steps up to
+// 0.05 t_c, against the fixed-step run at dt0 (the difference is the adaptive steps' time
+// error alone: the spatial error is the same), at tolerances 1e-3 and 1e-4 p0: 80 and 188
+// steps instead of 500, max |p - p_fixed| = 0.72 % and 0.185 % of p0.
+struct AdaptiveColumn {
+  Index steps = 0;
+  int rejected = 0;
+  std::vector<double> p;
+  double series_error = 0.0;  // max |p - p_series| / p0 off the drain
+};
+
+AdaptiveColumn run_adaptive_column(const Column& col, double dt_over_tc, double end_tv,
+                                   const std::string& adaptive) {
+  const double tc = col.h() * col.h() / col.c;
+  std::string text = scene_text(col, dt_over_tc * tc, end_tv * tc);
+  if (!adaptive.empty()) {
+    const std::string key = "beta3: 1.0}";
+    text.replace(text.find(key), key.size(), "beta3: 1.0, adaptive: {" + adaptive + "}}");
+  }
+  text += "output: {every: 500}\n";  // steps land on output steps
+  const auto scene = io::parse_scene_text(text, "terzaghi-adaptive.yaml");
+  const auto model = build_model(scene);
+  Simulation sim(scene, model);
+  const auto summary = sim.run({});
+  AdaptiveColumn out;
+  out.steps = summary.steps;
+  out.rejected = summary.rejected_steps;
+  out.p.assign(sim.pressure().begin(), sim.pressure().end());
+  const auto& drain = model.sets.at("drain");
+  for (Index i = 0; i < model.points.size(); ++i) {
+    if (std::binary_search(drain.begin(), drain.end(), i)) continue;
+    const double z = model.points.coords(i)[1];
+    out.series_error = std::max(
+        out.series_error, std::abs(out.p[i] - series(col.p0(), z, col.h(), col.c, sim.time())));
+  }
+  out.series_error /= col.p0();
+  return out;
+}
+
+TEST(Terzaghi, AdaptiveStepsMeetTheirToleranceWithAFractionOfTheSteps) {
+  Column col;
+  col.rows = 80;
+  const AdaptiveColumn fixed = run_adaptive_column(col, 1e-3, 0.5, "");
+  EXPECT_EQ(fixed.steps, 500);
+  double previous = 1.0;
+  for (double tol : {1e-3, 1e-4}) {
+    const AdaptiveColumn a =
+        run_adaptive_column(col, 1e-3, 0.5,
+                            "max_step: " + std::to_string(0.05 * col.h() * col.h() / col.c) +
+                                ", pressure_tolerance: " + std::to_string(tol * col.p0()));
+    double diff = 0.0;
+    for (std::size_t i = 0; i < a.p.size(); ++i)
+      diff = std::max(diff, std::abs(a.p[i] - fixed.p[i]));
+    diff /= col.p0();
+    std::cout << "tolerance " << tol << " p0: " << a.steps << " steps (" << a.rejected
+              << " rejected) against " << fixed.steps << "; max |p - p_fixed| / p0 = " << diff
+              << "; against the series " << a.series_error << " (fixed steps " << fixed.series_error
+              << ")\n";
+    // Local control of a first-order scheme: dt ~ sqrt(tol), so the global error goes as
+    // sqrt(tol) (measured 0.228 sqrt(tol) and 0.185 sqrt(tol); 80 and 188 steps).
+    EXPECT_LT(diff, 0.3 * std::sqrt(tol));
+    EXPECT_LT(a.steps, tol > 5e-4 ? 100 : 250);
+    EXPECT_LT(a.series_error, 0.03);
+    if (previous < 1.0) {
+      EXPECT_GT(previous / diff, 2.0);  // sqrt(10) = 3.16 expected, 3.9 measured
+      EXPECT_LT(previous / diff, 6.0);
+    }
+    previous = diff;
+  }
+}
+
 // Steps of 1e-4 t_c: the pressure next to the drain must not rise above the undrained
 // value p0 (the series never does). What overshoot there is comes from the flow-state
 // stabilization at a front narrower than delta: measured 2.0 % with G_s = 1, 0.5 % with

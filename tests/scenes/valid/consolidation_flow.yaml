@@ -20,5 +20,5 @@ physics: {fluid: saturated, split: undrained}
 boundary_conditions:
   - {set: base, displacement: {x: 0, y: 0}}
   - {set: top, force_density: {y: "-1.0e4 * step(t) / 2.0e-3"}, pressure: 0}
-time: {end: 500, step: 5}
+time: {end: 500, step: 5, adaptive: {max_step: 50, pressure_tolerance: 200}}
 output: {every: 2}
