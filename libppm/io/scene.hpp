@@ -220,7 +220,7 @@ struct PhysicsSpec {
   ApertureChoice aperture = ApertureChoice::normal;
   /// physics.aperture_floor: the residual aperture of a closed fracture in the flow, a_f >=
   /// aperture_floor * d (physics::FractureFlowOptions::aperture_floor; docs/numerics.md).
-  double aperture_floor = 1e-6;
+  double aperture_floor = 1e-4;
   WaterForceRule water_force = WaterForceRule::consistent;
   Vec3 gravity{0, 0, 0};  ///< [m/s^2]
 };

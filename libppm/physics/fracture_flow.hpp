@@ -124,8 +124,9 @@ struct FractureFlowOptions {
   double band_thickness = 0.0;
   FractureScale scale = FractureScale::band;
   ApertureRule aperture_rule = ApertureRule::normal_opening;
-  /// a_f >= aperture_floor * d in the flow (keeps storage and transmissivity positive).
-  double aperture_floor = 1e-6;
+  /// a_f >= aperture_floor * d in the flow (keeps storage and transmissivity positive; the
+  /// scene's physics.aperture_floor, docs/numerics.md "Aperture floor").
+  double aperture_floor = 1e-4;
   /// Eigenvalues of Kf below pinv_rcond * lambda_max are dropped by the pseudo-inverse.
   double pinv_rcond = 1e-8;
   /// Retention curve of the fracture space; empty: the point's material retention ((59), (16)).

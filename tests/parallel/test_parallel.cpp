@@ -368,7 +368,11 @@ std::string fracture_scene(const std::string& force, int steps) {
   return test::plate_scene(
       0.03, 0.03, 0.001,
       "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.0145, 0.015]]}\n", material,
-      "physics: {fluid: saturated, fracture_flow: true, flow_predictor: paper, fracture_force: " +
+      // aperture_floor: the old default 1e-6 d at which this comparison was recorded (at
+      // 1e-4 d one bond of the t = 5 s crack sits on the breakage threshold and round-off
+      // decides it: 440 against 441 broken).
+      "physics: {fluid: saturated, fracture_flow: true, aperture_floor: 1.0e-6, flow_predictor: "
+      "paper, fracture_force: " +
           force +
           "}\nboundary_conditions:\n"
           "  - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}\n"

@@ -29,7 +29,8 @@ inline std::string elastic_material(const std::string& model = "correspondence_e
 /// tests/parallel/fracture_plate.yaml's saturated plate (30 x 30 mm, d = 1 mm, the crack cut
 /// through the left edge, fracture flow on) with physics.fracture_force `force`, the
 /// unlimited flow predictor (flow_predictor: paper, whose explicit flux makes the crack run:
-/// the scenario of the hanging-point and fragment tests) and time.end `end` (1 s steps).
+/// the scenario of the hanging-point and fragment tests) and time.end `end` (1 s steps). The
+/// scenario was recorded at the old default aperture floor, 1e-6 d, which it keeps.
 inline std::string shattering_fracture_plate(const std::string& force, int end) {
   return R"(ppm: 1
 dimension: 2
@@ -51,7 +52,7 @@ materials:
     porosity: 0.3
     fluid: {permeability: 1.0e-14}
     fracture: {energy_release_rate: 2.0}
-physics: {fluid: saturated, fracture_flow: true, fracture_force: )" +
+physics: {fluid: saturated, fracture_flow: true, aperture_floor: 1.0e-6, fracture_force: )" +
          force + R"(, flow_predictor: paper}
 boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}, pressure: 0}

@@ -526,7 +526,8 @@ struct ModeIRun {
   double worst_balance = 0.0;              ///< relative water balance error
   double worst_energy_excess = -1e300;     ///< max over steps of (stored - external work) [J/m]
   Index closures = 0;                      ///< steps where a fracture point's aperture fell to
-                                           ///< the floor after it had opened past 1e-7 m
+                                           ///< the floor after it had opened past 10 floors
+  double floor = 0.0;                      ///< the floor aperture, aperture_floor d [m]
   Index broken = 0;
   std::vector<double> pf_first;  ///< p_f of the first fracture point per step
   std::vector<double> a_first;   ///< its aperture per step
@@ -539,6 +540,7 @@ ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps,
   const auto model = build_model(scene);
   Simulation sim(scene, model);
   ModeIRun r;
+  r.floor = scene.physics.aperture_floor * scene.geometry.spacing;
   std::vector<double> opened(model.points.size(), 0.0);
   for (int k = 1; k <= steps; ++k) {
     std::string why;
@@ -564,7 +566,7 @@ ModeIRun run_mode_i(const std::string& retention, bool fracture_flow, int steps,
       }
       r.pf_min = std::min(r.pf_min, pf[i]);
       r.pf_max = std::max(r.pf_max, pf[i]);
-      if (opened[i] > 1e-7 && af[i] <= 1.0001e-8) ++r.closures;
+      if (opened[i] > 10.0 * r.floor && af[i] <= 1.0001 * r.floor) ++r.closures;
       opened[i] = std::max(opened[i], af[i]);
     }
   }
@@ -599,7 +601,7 @@ TEST(FractureFlowRun, OpeningNotchInTightSoilIsStableWithCapillaryFractureRetent
   ASSERT_GE(paper.pf_first.size(), 3u);
   EXPECT_LT(paper.pf_first[0], -1.0e6);
   EXPECT_GT(paper.pf_first[1], 1.0e6);
-  EXPECT_LE(paper.a_first[1], 1.0001 * 0.005 * 1e-6) << "closed to the floor aperture";
+  EXPECT_LE(paper.a_first[1], 1.0001 * paper.floor) << "closed to the floor aperture";
   EXPECT_LT(paper.pf_first[2], 3.0 * paper.pf_first[0]);
   EXPECT_LT(paper.pf_min, -1.0e7);
   EXPECT_GT(paper.closures, 0);
