@@ -1,10 +1,15 @@
 // Scenes for the simulation tests, written as YAML text (the users' format).
 #pragma once
 
+#include <gtest/gtest.h>
+
+#include <atomic>
 #include <string>
 
+#include "io/results_file.hpp"
 #include "io/scene.hpp"
 #include "simulation/model_builder.hpp"
+#include "simulation/simulation.hpp"
 
 namespace ppm::test {
 
@@ -63,6 +68,31 @@ time: {end: )" +
 solver: {newton: {rtol: 1.0e-11, max_iterations: 30}, factorization: {reuse: exact}}
 output: {every: 5, fields: [displacement], checkpoint_minutes: 0}
 )";
+}
+
+/// Raises `flag` (RunOptions::stop) after the first step that ends at or after `time`.
+class StopAfter final : public simulation::Observer {
+ public:
+  StopAfter(double time, std::atomic<bool>& flag) : time_(time), flag_(flag) {}
+  void on_step(const simulation::StepReport& r, double) override {
+    if (r.time >= time_) flag_.store(true);
+  }
+
+ private:
+  double time_;
+  std::atomic<bool>& flag_;
+};
+
+/// Two results files with the same output steps, broken bonds and fields, bit for bit.
+inline void expect_same_output(const std::string& file_a, const std::string& file_b) {
+  io::ResultsReader a(file_a), b(file_b);
+  ASSERT_EQ(a.steps(), b.steps());
+  for (Index k : a.steps()) {
+    const auto sa = a.read_step(k), sb = b.read_step(k);
+    EXPECT_EQ(sa.broken, sb.broken) << "step " << k;
+    for (const auto& [name, f] : sa.fields)
+      EXPECT_EQ(f.values, sb.fields.at(name).values) << name << " at step " << k;
+  }
 }
 
 }  // namespace ppm::test

@@ -118,18 +118,6 @@ TEST(AdaptiveSteps, StepsLandOnEveryOutputStep) {
   EXPECT_NEAR(sum, 8.0, 1e-12);
 }
 
-class StopAfter final : public Observer {
- public:
-  StopAfter(double time, std::atomic<bool>& flag) : time_(time), flag_(flag) {}
-  void on_step(const StepReport& r, double) override {
-    if (r.time >= time_) flag_.store(true);
-  }
-
- private:
-  double time_;
-  std::atomic<bool>& flag_;
-};
-
 TEST(AdaptiveSteps, RestartedRunEqualsUninterruptedBitwise) {
   // Interrupted after t = 2.5 s, while the steps are long (the controller's k is part of
   // the checkpoint): the restarted run takes the same steps and gives the same bits.
@@ -150,7 +138,7 @@ TEST(AdaptiveSteps, RestartedRunEqualsUninterruptedBitwise) {
   {
     Simulation sim(scene, model);
     std::atomic<bool> stop{false};
-    StopAfter observer(2.5, stop);
+    test::StopAfter observer(2.5, stop);
     RunOptions ro;
     ro.output_path = part;
     ro.stop = &stop;
@@ -172,15 +160,9 @@ TEST(AdaptiveSteps, RestartedRunEqualsUninterruptedBitwise) {
     if (s.time > rest.steps.front().time - 1e-12) dt_whole.push_back(s.dt);
   for (const auto& s : rest.steps) dt_rest.push_back(s.dt);
   EXPECT_EQ(dt_rest, dt_whole);
-  io::ResultsReader a(full), b(part);
-  ASSERT_EQ(a.steps(), b.steps());
-  for (Index k : a.steps()) {
-    const auto sa = a.read_step(k), sb = b.read_step(k);
-    EXPECT_EQ(sa.broken, sb.broken) << "step " << k;
-    for (const auto& [name, f] : sa.fields)
-      EXPECT_EQ(f.values, sb.fields.at(name).values) << name << " at step " << k;
-  }
-  EXPECT_EQ(a.history().scalars.at("dt"), b.history().scalars.at("dt"));
+  test::expect_same_output(full, part);
+  EXPECT_EQ(io::ResultsReader(full).history().scalars.at("dt"),
+            io::ResultsReader(part).history().scalars.at("dt"));
 }
 
 }  // namespace

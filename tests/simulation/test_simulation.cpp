@@ -149,18 +149,6 @@ std::string cracking_scene(int checkpoint_every) {
           std::to_string(checkpoint_every) + ", checkpoint_minutes: 0}\n");
 }
 
-class StopAt final : public Observer {
- public:
-  StopAt(Index step, std::atomic<bool>& flag) : step_(step), flag_(flag) {}
-  void on_step(const StepReport& r, double) override {
-    if (r.step == step_) flag_.store(true);
-  }
-
- private:
-  Index step_;
-  std::atomic<bool>& flag_;
-};
-
 TEST(Restart, InterruptedAndRestartedRunEqualsUninterruptedBitwise) {
   const std::string dir = std::string(PPM_BINARY_DIR) + "/tests/simulation";
   const std::string full = dir + "/restart_full.h5", part = dir + "/restart_part.h5";
@@ -176,7 +164,7 @@ TEST(Restart, InterruptedAndRestartedRunEqualsUninterruptedBitwise) {
   {
     Simulation sim(scene, model);
     std::atomic<bool> stop{false};
-    StopAt observer(7, stop);
+    test::StopAfter observer(7.0, stop);  // 1-s steps: after step 7
     RunOptions ro;
     ro.output_path = part;
     ro.stop = &stop;
@@ -196,15 +184,9 @@ TEST(Restart, InterruptedAndRestartedRunEqualsUninterruptedBitwise) {
     ro.restart = true;
     sim.run(ro);
   }
+  test::expect_same_output(full, part);
   io::ResultsReader a(full), b(part);
   EXPECT_FALSE(b.has_checkpoint());
-  ASSERT_EQ(a.steps(), b.steps());
-  for (Index k : a.steps()) {
-    const auto sa = a.read_step(k), sb = b.read_step(k);
-    EXPECT_EQ(sa.broken, sb.broken) << "step " << k;
-    for (const auto& [name, f] : sa.fields)
-      EXPECT_EQ(f.values, sb.fields.at(name).values) << name << " at step " << k;
-  }
   const auto ha = a.history(), hb = b.history();
   EXPECT_EQ(ha.scalars.at("stored_energy"), hb.scalars.at("stored_energy"));
   EXPECT_EQ(ha.scalars.at("broken_bonds"), hb.scalars.at("broken_bonds"));
