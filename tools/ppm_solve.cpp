@@ -188,7 +188,10 @@ int main(int argc, char** argv) {
         summary.steps, summary.wall_seconds, summary.newton_iterations, summary.factorizations,
         summary.linear_iterations, summary.cutbacks,
         scene.time.adaptive_max_step > 0.0
-            ? ", " + std::to_string(summary.rejected_steps) + " adaptive steps rejected"
+            ? ", " + std::to_string(summary.rejected_steps) + " adaptive steps rejected" +
+                  (summary.held_steps > 0
+                       ? ", " + std::to_string(summary.held_steps) + " held at their estimate"
+                       : std::string())
             : std::string(),
         summary.broken_bonds, summary.dissipated_energy, summary.external_work);
     if (summary.mechanics_times.total() > 0.0)

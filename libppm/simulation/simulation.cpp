@@ -337,6 +337,10 @@ struct Simulation::Impl {
   enum class Rejected { no, breakage, pressure_error };
   Rejected rejected = Rejected::no;
   double rejected_error_ratio = 0.0;
+  // The last step rejected for its pressure error: its start time, length and error ratio
+  // (accept_pressure_error's carried-over-transient rule; not checkpointed: a restart
+  // happens between steps, where run() has cleared it).
+  double error_retry_t = -1.0, error_retry_dt = 0.0, error_retry_ratio = 0.0;
 
   Impl(const io::Scene& s, const io::Model& m, int threads) : scene(s), model(m) {
     dim = s.dimension;
@@ -1395,10 +1399,23 @@ struct Simulation::Impl {
   }
 
   /// time.adaptive: the step's error ratio into rep; false (rejected) when a step longer
-  /// than adapt_dt_limit misses the tolerance.
+  /// than adapt_dt_limit misses the tolerance. A retry of a rejected step that is shorter
+  /// by dt'/dt but whose estimate fell by less than 0.9 dt'/dt (a local error falls as
+  /// (dt'/dt)^2) is accepted and flagged rep.error_held: the estimate then measures the
+  /// transient the step started with (the undrained split's mechanical stage
+  /// re-equilibrating after a long step, or a rate taken over a short landing step), which
+  /// no shorter step removes (docs/numerics.md, "Adaptive time steps").
   bool accept_pressure_error(double dt, StepReport& rep, std::string* why) {
     rep.error_ratio = pressure_error_ratio(dt);
     if (dt <= adapt_dt_limit || rep.error_ratio <= 1.0) return true;
+    if (error_retry_t == t && dt < error_retry_dt &&
+        rep.error_ratio >= 0.9 * error_retry_ratio * dt / error_retry_dt) {
+      rep.error_held = true;
+      return true;
+    }
+    error_retry_t = t;
+    error_retry_dt = dt;
+    error_retry_ratio = rep.error_ratio;
     if (why) {
       std::ostringstream os;
       os << "local pressure error " << rep.error_ratio * pressure_tolerance
@@ -2266,14 +2283,18 @@ RunSummary Simulation::run(const RunOptions& options) {
       // ratio r ~ dt^2 of the first-order scheme sets the next k = k 0.8 / sqrt(r) (dry
       // scenes have no time error: r = 0), at most doubling or quartering per step. A step
       // shortened to land on an output step keeps the k it was planned with.
+      // A step accepted with its estimate held (accept_pressure_error) keeps its k.
       Index next = 1;
       if (rep.new_broken_bonds == 0) {
         const double r = rep.error_ratio;
         const double grow = r > 0.0 ? std::clamp(0.8 / std::sqrt(r), 0.25, 2.0) : 2.0;
         next = static_cast<Index>(std::floor(static_cast<double>(k) * grow));
         if (k < s.adapt_k && r <= 1.0) next = std::max(next, s.adapt_k);
+        if (rep.error_held) next = k;
       }
       s.adapt_k = std::clamp<Index>(next, 1, k_max);
+      s.error_retry_t = -1.0;
+      if (rep.error_held) ++summary.held_steps;
     }
     rep.step = s.step;
     s.last = rep;

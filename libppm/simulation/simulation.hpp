@@ -49,6 +49,9 @@ struct StepReport {
   /// time.adaptive: the step's local pressure error estimate over its tolerance
   /// (Simulation::Impl::pressure_error_ratio; 0 without fluid or adaptive steps).
   double error_ratio = 0.0;
+  /// time.adaptive: accepted above the tolerance because its shorter retry did not lower
+  /// the estimate (the transient it started with, not its own error).
+  bool error_held = false;
 };
 
 class Observer {
@@ -89,6 +92,8 @@ struct RunSummary {
   int cutbacks = 0;
   /// time.adaptive: longer steps rejected and redone shorter (not cut-backs).
   int rejected_steps = 0;
+  /// time.adaptive: steps accepted with their error estimate held (StepReport::error_held).
+  int held_steps = 0;
   /// Steps solved with the explicit fracture load after the implicit predictor stagnated.
   int explicit_fracture_steps = 0;
   /// Points on fragments cut off from every support at the end (StepReport).

@@ -165,5 +165,90 @@ TEST(AdaptiveSteps, RestartedRunEqualsUninterruptedBitwise) {
             io::ResultsReader(part).history().scalars.at("dt"));
 }
 
+/// example 4 in 2D: a 30 x 30 mm soil column dried through its top layer (d = 1 mm, the
+/// boundary layer 3 mm), 1 s base steps. The undrained split's mechanical stage carries the
+/// explicit step-n flux (71): after a long step the drying layer's pressures start the next
+/// step off their equilibrium by a few hundred Pa, and a shorter retry does not shrink that.
+std::string drying_scene(const std::string& time) {
+  return R"(ppm: 1
+dimension: 2
+geometry:
+  domain: {box: {min: [0, 0], max: [0.03, 0.03]}}
+  spacing: 0.001
+  horizon_ratio: 3
+  sets:
+    base: {box: {min: [-1, -1], max: [2, 0.00101]}}
+  layers: [{side: top, thickness: horizon, set: top_layer}]
+materials:
+  soil:
+    model: correspondence_elastic
+    bulk_modulus: 5.0e6
+    shear_modulus: 2.1e6
+    solid_density: 2000
+    porosity: 0.1
+    fluid:
+      permeability: 1.0e-14
+      retention: {model: van_genuchten, n: 1.25, air_entry: 1.0e5}
+physics: {fluid: unsaturated}
+initial: {suction: 5.0e4, zero_total_stress: true}
+boundary_conditions:
+  - {set: base, displacement: {x: 0, y: 0}}
+  - {set: top_layer, water_flux: -0.015}
+solver: {newton: {rtol: 1.0e-6}}
+output: {every: 300}
+)" + time +
+         "\n";
+}
+
+// A step whose shorter retry does not lower the error estimate is accepted and held
+// (docs/numerics.md, "Adaptive time steps"): the drying scene then takes far fewer steps
+// than the fixed run and stays within a few tolerances of it.
+TEST(AdaptiveSteps, AnEstimateAShorterRetryDoesNotLowerHoldsTheStep) {
+  struct Run {
+    RunSummary summary;
+    Recorder log;
+    std::vector<double> p;
+  };
+  auto run = [](const std::string& time) {
+    const auto scene = io::parse_scene_text(drying_scene(time), "drying.yaml");
+    const auto model = build_model(scene);
+    Simulation sim(scene, model);
+    Run r;
+    RunOptions ro;
+    ro.observer = &r.log;
+    r.summary = sim.run(ro);
+    r.p.assign(sim.pressure().begin(), sim.pressure().end());
+    return r;
+  };
+  const double tol = 100.0;
+  const Run fixed = run("time: {end: 1200, step: 1.0}");
+  const Run adapt =
+      run("time: {end: 1200, step: 1.0, adaptive: {max_step: 300, "
+          "pressure_tolerance: 100}}");
+  double diff = 0.0, drop = 0.0;
+  for (std::size_t i = 0; i < fixed.p.size(); ++i) {
+    diff = std::max(diff, std::abs(adapt.p[i] - fixed.p[i]));
+    drop = std::max(drop, std::abs(fixed.p[i] + 5.0e4));
+  }
+  int held = 0;
+  for (const auto& s : adapt.log.steps)
+    if (s.error_held) {
+      ++held;
+      EXPECT_GT(s.error_ratio, 1.0) << "t = " << s.time;
+    }
+  std::cout << "fixed: " << fixed.summary.steps << " steps; adaptive: " << adapt.summary.steps
+            << " (" << adapt.summary.rejected_steps << " rejected, " << adapt.summary.held_steps
+            << " held); max |p - p_fixed| = " << diff << " Pa at t = 1200 s, suction rise " << drop
+            << " Pa" << std::endl;
+  EXPECT_EQ(held, adapt.summary.held_steps);
+  // Measured: 48 steps (14 rejected, 4 held), 234 Pa; without the rule 82 steps (31
+  // rejected), 59 Pa. The held steps trade a little accuracy for not shrinking the step
+  // against an estimate it cannot lower; the difference stays a few tolerances.
+  EXPECT_GT(adapt.summary.held_steps, 0);
+  EXPECT_LT(adapt.summary.steps, 65);
+  EXPECT_LT(diff, 4.0 * tol);
+  EXPECT_GT(drop, 5.0e3);  // the scene dries: the comparison means something
+}
+
 }  // namespace
 }  // namespace ppm::simulation
