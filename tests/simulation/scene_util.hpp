@@ -31,6 +31,19 @@ inline std::string elastic_material(const std::string& model = "correspondence_e
          "porosity: 0.0\n";
 }
 
+/// A dry 30 x 30 mm plate (d = 1 mm, G_c = 2 J/m^2) with a 10 mm crack cut through its left
+/// edge at mid-height, pulled apart at 2 um/s (bonds start to break at t ~ 3 s); `rest` is
+/// the scene from `time:` on.
+inline std::string precracked_plate(const std::string& rest) {
+  return plate_scene(0.03, 0.03, 0.001,
+                     "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
+                     elastic_material() + "    fracture: {energy_release_rate: 2.0}\n",
+                     "physics: {fluid: none}\nboundary_conditions:\n"
+                     "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
+                     "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n" +
+                         rest);
+}
+
 /// tests/parallel/fracture_plate.yaml's saturated plate (30 x 30 mm, d = 1 mm, the crack cut
 /// through the left edge, fracture flow on) with physics.fracture_force `force`, the
 /// unlimited flow predictor (flow_predictor: paper, whose explicit flux makes the crack run:

@@ -20,14 +20,8 @@ namespace {
 /// A pre-cracked plate pulled apart at a constant rate (dry, quasi-static): bonds start to
 /// break at t ~ 3 s and the crack runs from there. Base step 0.25 s to t = 8 s.
 std::string cracking_scene(const std::string& adaptive, const std::string& output) {
-  return test::plate_scene(
-      0.03, 0.03, 0.001, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
-      test::elastic_material() + "    fracture: {energy_release_rate: 2.0}\n",
-      "physics: {fluid: none}\nboundary_conditions:\n"
-      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
-      "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n"
-      "time: {end: 8, step: 0.25" +
-          adaptive + "}\nsolver: {newton: {rtol: 1.0e-10}}\n" + output);
+  return test::precracked_plate("time: {end: 8, step: 0.25" + adaptive +
+                                "}\nsolver: {newton: {rtol: 1.0e-10}}\n" + output);
 }
 
 struct Recorder final : public Observer {

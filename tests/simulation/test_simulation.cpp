@@ -138,15 +138,10 @@ namespace {
 
 /// A pre-cracked plate pulled apart fast enough to break bonds within a few steps.
 std::string cracking_scene(int checkpoint_every) {
-  return test::plate_scene(
-      0.03, 0.03, 0.001, "  cracks:\n    - {name: c, polyline: [[-0.001, 0.015], [0.01, 0.015]]}\n",
-      test::elastic_material() + "    fracture: {energy_release_rate: 2.0}\n",
-      "physics: {fluid: none}\nboundary_conditions:\n"
-      "  - {set: bottom, displacement: {x: 0, y: 0}}\n"
-      "  - {set: top, displacement: {x: 0, y: \"2.0e-6*t\"}}\n"
+  return test::precracked_plate(
       "time: {end: 12, step: 1}\n"
       "output: {every: 3, fields: [displacement, damage, dissipated_energy], checkpoint_every: " +
-          std::to_string(checkpoint_every) + ", checkpoint_minutes: 0}\n");
+      std::to_string(checkpoint_every) + ", checkpoint_minutes: 0}\n");
 }
 
 TEST(Restart, InterruptedAndRestartedRunEqualsUninterruptedBitwise) {
