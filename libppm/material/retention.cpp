@@ -39,24 +39,32 @@ RetentionState VanGenuchten::evaluate(double p) const {
   const double u = std::pow(x, n);
   const double deficit = -std::expm1(-m * std::log1p(u));  // 1 - S_e, accurate near 1
   const double se = 1.0 - deficit;
-  // dS_e/dp = -dS_e/ds = m n x^(n-1) (1+u)^(-m-1) / s_a.
-  const double dse_dp = m * n * std::pow(x, n - 1.0) * std::pow(1.0 + u, -m - 1.0) / air_entry;
+  // dS_e/dp = -dS_e/ds = m n x^(n-1) (1+u)^(-m-1) / s_a, with x^(n-1) = u / x and
+  // (1+u)^(-m-1) = S_e / (1+u) (no further pow: this runs per point in every residual).
+  const double g = u / x * se / (1.0 + u);  // x^(n-1) (1+u)^(-m-1)
+  const double dse_dp = m * n * g / air_entry;
   r.saturation = residual_saturation + range * se;
   r.d_saturation = range * dse_dp;
   // d^2 S_e/dp^2 = -(m n / s_a^2) x^(n-2) (1+u)^(-m-2) [(n-1)(1+u) - (m+1) n u].
-  r.d2_saturation = -range * m * n / (air_entry * air_entry) * std::pow(x, n - 2.0) *
-                    std::pow(1.0 + u, -m - 2.0) * ((n - 1.0) * (1.0 + u) - (m + 1.0) * n * u);
+  r.d2_saturation = -range * m * n / (air_entry * air_entry) * (g / (x * (1.0 + u))) *
+                    ((n - 1.0) * (1.0 + u) - (m + 1.0) * n * u);
   double kr = 0.0, dkr = 0.0;
   const double eps = regularization;
   if (deficit >= eps) {
     mualem(u, m, se, kr, dkr);
   } else {
     // Quadratic cap on S_e in [1 - eps, 1]: q = k0 + k0' sigma + a sigma^2, sigma = S_e -
-    // (1 - eps) = eps - deficit, a = (1 - k0 - k0' eps) / eps^2, so q(1) = 1.
-    const double u0 = std::expm1(-std::log1p(-eps) / m);
-    double k0 = 0.0, dk0 = 0.0;
-    mualem(u0, m, 1.0 - eps, k0, dk0);
-    const double a = (1.0 - k0 - dk0 * eps) / (eps * eps);
+    // (1 - eps) = eps - deficit, a = (1 - k0 - k0' eps) / eps^2, so q(1) = 1. The cap's
+    // constants depend on (m, eps) only: kept per thread for the last material seen (near
+    // saturation every point of a scene lands here, in every residual).
+    thread_local double cap_m = -1.0, cap_eps = -1.0, k0 = 0.0, dk0 = 0.0, a = 0.0;
+    if (m != cap_m || eps != cap_eps) {
+      const double u0 = std::expm1(-std::log1p(-eps) / m);
+      mualem(u0, m, 1.0 - eps, k0, dk0);
+      a = (1.0 - k0 - dk0 * eps) / (eps * eps);
+      cap_m = m;
+      cap_eps = eps;
+    }
     const double sigma = eps - deficit;
     kr = k0 + sigma * (dk0 + a * sigma);
     dkr = dk0 + 2.0 * a * sigma;

@@ -882,7 +882,7 @@ struct ParallelSimulation::Impl {
       const auto res = ff->undrained_fracture(f, fbalance[f], a, pf_tilde[f], fixed);
       pf_tilde[f] = res.pressure;
       fsp[fp[f]] = res.load;
-      fdq[fp[f]] = a > raw ? 0.0 : res.d_load_d_aperture;
+      fdq[fp[f]] = res.d_load_d_aperture * ff->flow_aperture_slope(raw);
     }
   }
 

@@ -771,8 +771,21 @@ const std::vector<std::uint8_t>& FractureFlow::crossing_load_bonds() const {
   return impl_->gload;
 }
 
+// a_f(raw) with a = aperture_floor d: a for raw <= 0, a + raw^2 / (4 a) on (0, 2a), raw from
+// 2a: C1 (slope 0 -> 1 across the blend), so the implicit fracture load has a continuous
+// slope where a crack leaves its floor (with max(raw, a) the mechanical Newton cycled there).
 double FractureFlow::flow_aperture(double raw) const {
-  return std::max(raw, impl_->opt.aperture_floor * impl_->d);
+  const double a = impl_->opt.aperture_floor * impl_->d;
+  if (raw <= 0.0) return a;
+  if (raw >= 2.0 * a) return raw;
+  return a + raw * raw / (4.0 * a);
+}
+
+double FractureFlow::flow_aperture_slope(double raw) const {
+  const double a = impl_->opt.aperture_floor * impl_->d;
+  if (raw <= 0.0) return 0.0;
+  if (raw >= 2.0 * a) return 1.0;
+  return raw / (2.0 * a);
 }
 
 void FractureFlow::aperture(std::span<const double> u, std::span<double> out) const {

@@ -17,7 +17,8 @@
 // (eta . n) sign(xi . n) over its broken bonds, eta = u_j - u_i, n the crack normal
 // estimated from those bonds (their mean direction when they lie on one side, else the
 // principal axis of sum xi^ (x) xi^). ApertureRule::paper: the mean of (43),
-// c = |Y| cos psi - |xi|. The flow uses a_f = max(aperture, aperture_floor d).
+// c = |Y| cos psi - |xi|. The flow uses a_f = flow_aperture(aperture) >= aperture_floor d
+// (a C1 blend of the floor and the raw aperture).
 //
 // Flow stage residual of fracture unknown f at point i (m^3 of water, the bulk's units):
 //   R_f = V_i [m_f(p_f, a_f) - m_f,n] + dt V_i sum_j Gamma (Qh_f,ij - Qh_f,ji) V_j
@@ -193,8 +194,12 @@ class FractureFlow {
   /// Raw aperture per fracture unknown from displacement u (N x dim) with the current
   /// bonds and the chosen rule (0 where a point has no usable broken bond).
   void aperture(std::span<const double> u, std::span<double> out) const;
-  /// The aperture the flow uses: max(raw, aperture_floor d).
+  /// The aperture the flow uses, a_f >= a = aperture_floor d: a for a closed crack (raw <= 0),
+  /// raw from 2a, and a + raw^2 / (4a) between (a C1 blend: the implicit fracture load's slope
+  /// is continuous where a crack leaves its floor).
   double flow_aperture(double raw) const;
+  /// d flow_aperture / d raw (0 on the floor, 1 from 2a).
+  double flow_aperture_slope(double raw) const;
   /// d raw aperture / d u per bond (P x dim, every bond; zero except on the broken bonds
   /// a fracture point's aperture uses): both rules are linear in u for a fixed bond state,
   /// raw a_f,i = sum over bonds b = (i -> j) of c_b . (u_j - u_i) (+ a constant for the

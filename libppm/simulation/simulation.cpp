@@ -798,7 +798,7 @@ struct Simulation::Impl {
       const auto r = ff->undrained_fracture(f, fbalance[f], a, pf_tilde[f], fixed);
       pf_tilde[f] = r.pressure;
       fsp[fp[f]] = r.load;
-      fdq[fp[f]] = a > raw ? 0.0 : r.d_load_d_aperture;  // on the floor: no slope
+      fdq[fp[f]] = r.d_load_d_aperture * ff->flow_aperture_slope(raw);  // 0 on the floor
     }
   }
 
@@ -1772,6 +1772,8 @@ struct Simulation::Impl {
     c.scalars[key + "_version"] = static_cast<double>(st.version);
     c.scalars[key + "_krylov_excess"] = st.krylov_excess;
     c.scalars[key + "_krylov_first"] = st.krylov_first;
+    c.scalars[key + "_krylov_failures"] = st.krylov_failures;
+    c.scalars[key + "_krylov_skip"] = st.krylov_skip;
     if (st.factorized) c.reals[key + "_matrix"] = st.values;
   }
 
@@ -1794,6 +1796,8 @@ struct Simulation::Impl {
     st.version = static_cast<std::uint64_t>(scalar("_version"));
     st.krylov_excess = static_cast<int>(scalar("_krylov_excess"));
     st.krylov_first = static_cast<int>(scalar("_krylov_first"));
+    st.krylov_failures = static_cast<int>(scalar("_krylov_failures"));
+    st.krylov_skip = static_cast<int>(scalar("_krylov_skip"));
     if (st.factorized) {
       const auto m = c.reals.find(key + "_matrix");
       if (m == c.reals.end()) return false;

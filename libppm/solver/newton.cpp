@@ -112,6 +112,8 @@ int Newton::krylov_budget() const {
 
 NewtonState Newton::state() const {
   NewtonState s;
+  s.krylov_failures = krylov_failures_;
+  s.krylov_skip = krylov_skip_;
   if (!have_factorization_) return s;
   s.factorized = true;
   s.exact = factorization_exact_;
@@ -125,6 +127,8 @@ NewtonState Newton::state() const {
 
 void Newton::restore(NonlinearSystem& system, const NewtonState& state) {
   invalidate();
+  krylov_failures_ = state.krylov_failures;
+  krylov_skip_ = state.krylov_skip;
   if (!state.factorized) return;
   jacobian_ = system.pattern();
   if (static_cast<Index>(state.values.size()) != jacobian_.nnz())
@@ -222,8 +226,13 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
     const bool current = have_factorization_ && factorization_exact_ && !depends &&
                          factorized_version_ == system.jacobian_version() &&
                          options_.reuse != FactorizationReuse::none && !forced;
-    const bool krylov = options_.reuse == FactorizationReuse::krylov && linear_.is_direct() &&
-                        have_factorization_ && !refactor_next_ && !forced;
+    bool krylov = options_.reuse == FactorizationReuse::krylov && linear_.is_direct() &&
+                  have_factorization_ && !refactor_next_ && !forced;
+    if (krylov && !current && krylov_skip_ > 0) {
+      // Backing off after failed GMRES attempts: refactorize without trying.
+      --krylov_skip_;
+      krylov = false;
+    }
     try {
       for (Index i = 0; i < n; ++i) r_trial_[i] = constrained[i] ? 0.0 : -r_[i];
       bool solved = false, assembled = false;
@@ -308,7 +317,13 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
         // fresh one would not do better than the first solve after it did).
         const int excess = std::max(0, kr.iterations - krylov_first_);
         krylov_excess_ += excess;
+        if (!kr.converged) {
+          krylov_skip_ = (1 << std::min(krylov_failures_, 4)) - 1;  // 0, 1, 3, 7, 15
+          ++report.krylov_misses;
+          ++krylov_failures_;
+        }
         if (kr.converged) {
+          krylov_failures_ = 0;
           solved = true;
           ++report.krylov_solves;
           // Refactorize next time if another solve like this one would overrun the budget.

@@ -90,6 +90,7 @@ struct NewtonReport {
   int factorizations = 0;
   int linear_iterations = 0;  ///< iterative solver / GMRES iterations, summed
   int krylov_solves = 0;      ///< solves done by GMRES on a kept factorization
+  int krylov_misses = 0;      ///< GMRES attempts that missed (then Newton refactorized)
   int regularized = 0;        ///< factorizations that needed a diagonal shift (null space)
   double initial_residual = 0.0;
   double final_residual = 0.0;
@@ -121,6 +122,8 @@ struct NewtonState {
   bool refactor_next = false;  ///< the last GMRES solve was slow
   int krylov_excess = 0;       ///< GMRES applications beyond the first solve's since then
   int krylov_first = 0;        ///< applications of the first GMRES solve on it
+  int krylov_failures = 0;     ///< GMRES attempts in a row that failed (back-off)
+  int krylov_skip = 0;         ///< stale solves left to refactorize without trying GMRES
   std::uint64_t version = 0;   ///< the system's jacobian_version() when factorized
   std::vector<double> values;  ///< [nnz of the pattern] the factorized matrix
 };
@@ -185,6 +188,12 @@ class Newton {
   std::vector<double> factorized_values_;  // the matrix behind the factorization
   int krylov_excess_ = 0;  // GMRES applications beyond the first solve's, on the kept one
   int krylov_first_ = 0;   // applications of the first GMRES solve on it (0: none yet)
+  // Back-off after GMRES attempts that failed in a row (each wastes a factorization's
+  // worth): after the k-th, the next 2^(k-1) - 1 stale solves (at most 15) refactorize
+  // without trying; a success resets it (a tangent that moves a lot between iterations,
+  // e.g. the fracture load of a crack leaving its floor).
+  int krylov_failures_ = 0;
+  int krylov_skip_ = 0;
   linalg::PreconditionedGmres gmres_;
   NewtonTimes times_;
   std::vector<double> r_, dx_, x_trial_, r_trial_;

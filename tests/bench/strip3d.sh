@@ -12,6 +12,7 @@
 set -euo pipefail
 build=${1:-build/release}
 export OMP_NUM_THREADS=${2:-2}
+export PPM_TEST_THREADS=$OMP_NUM_THREADS  # SceneRun reads it (the library default is 1)
 filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DOrdinary'
 [[ ${3:-} == m5 ]] && filter='FractureEnergy.DISABLED_SteadyCrackGrowth3DCorrespondenceM5'
 exec "$build/tests/verification/test_verification_long" --gtest_also_run_disabled_tests \

@@ -849,7 +849,10 @@ TEST(UndrainedFracture, ApertureGradientIsExact) {
   }
 }
 
-void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool paper = false) {
+// `open`: the crack's opening / d; 1e-4 puts the apertures in the blend (0, 2 a_floor) of
+// flow_aperture with the default floor 1e-4 d.
+void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool paper = false,
+                                 double open = 1e-3) {
   const double d = 0.01;
   Scene s = cracked_block(dim, d);
   const Index np = s.points.size(), nd = np * dim;
@@ -869,11 +872,12 @@ void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool 
   // An open crack (a = 1e-3 d) with a random perturbation; the water of an opening of
   // 0.8 a at -20 kPa is kept, so the trial pressures are suctions that move with u.
   std::vector<double> u = opening(s, {4.5 * d, 3.5 * d, 2.5 * d},
-                                  {0.0, dim == 2 ? 1.0 : 0.0, dim == 3 ? 1.0 : 0.0}, 1e-3 * d);
-  const auto du = random_vector(nd, -5e-5 * d, 5e-5 * d, 61);
+                                  {0.0, dim == 2 ? 1.0 : 0.0, dim == 3 ? 1.0 : 0.0}, open * d);
+  const auto du = random_vector(nd, -0.05 * open * d, 0.05 * open * d, 61);
   for (Index c = 0; c < nd; ++c) u[c] += du[c];
   std::vector<double> mass(pf), raw(pf);
-  for (Index f = 0; f < pf; ++f) mass[f] = ff.fracture_mass_density(f, -2e4, 0.8e-3 * d);
+  for (Index f = 0; f < pf; ++f)
+    mass[f] = ff.fracture_mass_density(f, -2e4, ff.flow_aperture(0.8 * open * d));
   std::vector<double> grad(s.family.num_bonds() * dim), q(np, 0.0), dq(np, 0.0);
   ff.aperture_gradient(grad);
   const auto sp = random_vector(np, -3e4, -1e4, 67);
@@ -883,13 +887,18 @@ void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool 
       const double a = ff.flow_aperture(raw[f]);
       const auto r = ff.undrained_fracture(f, {mass[f], 20.0, -1e4, 0.0}, a, -2e4);
       q[ff.fracture_points()[f]] = r.load;
-      dq[ff.fracture_points()[f]] = a > raw[f] ? 0.0 : r.d_load_d_aperture;
+      dq[ff.fracture_points()[f]] = r.d_load_d_aperture * ff.flow_aperture_slope(raw[f]);
     }
   };
   load_at(u);
-  Index sloped = 0;
+  Index sloped = 0, blended = 0;
   for (const double v : dq) sloped += v != 0.0;
+  for (Index f = 0; f < pf; ++f) {
+    const double slope = ff.flow_aperture_slope(raw[f]);
+    blended += slope > 0.0 && slope < 1.0;
+  }
   EXPECT_GT(sloped, 3);
+  if (open < 2e-4) EXPECT_GT(blended, 3) << "apertures in the floor's blend";
   const auto& flags = crossing ? ff.crossing_load_bonds() : ff.gamma_force();
   if (crossing) {
     Index twos = 0;
@@ -921,6 +930,11 @@ void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool 
 TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences2D) {
   check_fracture_load_tangent(2, false);
   check_fracture_load_tangent(2, true);
+}
+// A crack leaving its floor: the apertures in flow_aperture's blend, the slope through it.
+TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferencesOffTheFloor) {
+  check_fracture_load_tangent(2, true, false, false, 1e-4);
+  check_fracture_load_tangent(3, false, false, false, 1e-4);
 }
 TEST(UndrainedFracture, MechanicsTangentMatchesCentralDifferences3D) {
   check_fracture_load_tangent(3, false);
@@ -1163,7 +1177,7 @@ void check_hanging_points(int dim, bool crossing, bool neo = false) {
       const double a = ff.flow_aperture(raw[f]);
       const auto res = ff.undrained_fracture(f, {mass[f], 20.0, -1e4, 0.0}, a, -2e4);
       qf[ff.fracture_points()[f]] = res.load;
-      dq[ff.fracture_points()[f]] = a > raw[f] ? 0.0 : res.d_load_d_aperture;
+      dq[ff.fracture_points()[f]] = res.d_load_d_aperture * ff.flow_aperture_slope(raw[f]);
     }
     mech.deformation_gradient(uu, fgrad);
     for (Index i = 0; i < np; ++i) {

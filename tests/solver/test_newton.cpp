@@ -246,6 +246,41 @@ TEST(Newton, KrylovReuseRefactorizesAfterASlowSolveAndNoneRefactorizesAlways) {
   EXPECT_GE(rep.iterations, 1);
 }
 
+// GMRES that misses on every stale factorization (one application allowed, a stiff cubic
+// that moves the tangent at every iteration): the misses back off, so after the k-th the
+// next 2^(k-1) - 1 stale solves refactorize without trying (misses 5 of 21 here). Without the
+// back-off every iteration would spend a failed application before refactorizing.
+TEST(Newton, FailedKrylovAttemptsBackOff) {
+  Chain sys(100, 1.0, 0.0, 1.0);
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  o.krylov_budget = 1000;
+  o.krylov_max_iterations = 1;
+  o.line_search = true;
+  Newton newton(o, *lin);
+  std::vector<double> x(100, 0.0);
+  ASSERT_TRUE(newton.solve(sys, x).converged);
+  Chain nl(100, 1.0, 500.0, 40.0);
+  nl.version = 2;
+  std::fill(x.begin(), x.end(), 0.0);
+  const auto rep = newton.solve(nl, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  ASSERT_GE(rep.iterations, 8);
+  // The first iteration (at x = 0, the tangent of the factorized linear chain) is GMRES's;
+  // every later one refactorizes.
+  EXPECT_EQ(rep.krylov_solves, 1);
+  EXPECT_EQ(rep.factorizations, rep.iterations - 1);
+  // Attempts k, k + 1, k + 3, k + 7, k + 15, ...: about log2 of the iterations, where
+  // without the back-off every stale iteration would attempt (and miss) first.
+  EXPECT_GE(rep.krylov_misses, 3);
+  EXPECT_LE(rep.krylov_misses, 2 + static_cast<int>(std::log2(rep.iterations)))
+      << rep.iterations << " iterations";
+  std::vector<double> res(100);
+  nl.residual(x, res);
+  for (double v : res) EXPECT_LT(std::abs(v), 1e-8);
+}
+
 // The default budget: GMRES applications worth one factorization, from the flop counts.
 // A 1D chain's Cholesky costs about as much as a solve, so the budget is its floor of 2:
 // on one kept factorization the first GMRES solve may use 2 applications and later ones

@@ -2,8 +2,10 @@
 // Simulation kept alive together (Simulation holds references to both).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -20,9 +22,13 @@ struct SceneRun {
   io::Model model;
   std::unique_ptr<simulation::Simulation> sim;
 
+  /// Threads: PPM_TEST_THREADS (the benchmarks' scripts set it), else 1 (the suite runs
+  /// tests side by side).
   explicit SceneRun(const std::string& yaml, const std::string& name = "verification.yaml")
       : scene(io::parse_scene_text(yaml, name)), model(simulation::build_model(scene)) {
-    sim = std::make_unique<simulation::Simulation>(scene, model);
+    const char* t = std::getenv("PPM_TEST_THREADS");
+    const int threads = t ? std::max(1, std::atoi(t)) : 1;
+    sim = std::make_unique<simulation::Simulation>(scene, model, threads);
   }
   simulation::Simulation& operator*() { return *sim; }
   simulation::Simulation* operator->() { return sim.get(); }
