@@ -318,6 +318,42 @@ void bond_vector(const Points& points, const FamilyOptions& options, Index i, In
   }
 }
 
+Family sub_family(const Points& points, const Family& family, const FamilyOptions& options,
+                  double radius, std::vector<Index>& parent) {
+  const int dim = points.dim;
+  const Index n = family.num_points();
+  const FamilyOptions fo = resolved_options(points, options);
+  const double r2 = radius * radius * (1.0 + 1e-12);
+  Family sub;
+  sub.offsets.reserve(n + 1);
+  sub.offsets.push_back(0);
+  parent.clear();
+  std::vector<Index> index(family.num_bonds(), -1);
+  for (Index i = 0; i < n; ++i) {
+    for (Index b = family.begin(i); b < family.end(i); ++b) {
+      double xi[3] = {0.0, 0.0, 0.0};
+      bond_vector(points, fo, i, family.neighbors[b], xi);
+      double l2 = 0.0;
+      for (int a = 0; a < dim; ++a) l2 += xi[a] * xi[a];
+      if (l2 > r2) continue;
+      index[b] = static_cast<Index>(parent.size());
+      parent.push_back(b);
+    }
+    sub.offsets.push_back(static_cast<Index>(parent.size()));
+  }
+  const Index nb = static_cast<Index>(parent.size());
+  sub.neighbors.resize(nb);
+  sub.precut.resize(nb);
+  sub.reverse.resize(nb);
+  for (Index k = 0; k < nb; ++k) {
+    const Index b = parent[k];
+    sub.neighbors[k] = family.neighbors[b];
+    sub.precut[k] = family.precut.empty() ? 0 : family.precut[b];
+    sub.reverse[k] = family.reverse.empty() ? -1 : index[family.reverse[b]];
+  }
+  return sub;
+}
+
 std::vector<std::uint8_t> detached_points(const Family& family,
                                           std::span<const std::uint8_t> broken,
                                           std::span<const std::uint8_t> anchored) {

@@ -61,6 +61,13 @@ std::array<std::int64_t, 3> lattice_periods(const Points& points, const FamilyOp
 /// families, and O(1) bond_vector calls.
 FamilyOptions resolved_options(const Points& points, const FamilyOptions& options);
 
+/// The bonds of `family` no longer than `radius` [m] (|xi| <= radius (1 + 1e-12), xi by
+/// bond_vector with `options`), in family order: a family of its own (offsets, neighbors,
+/// precut, reverse), and per bond of it the index of the same bond in `family` (`parent`,
+/// resized). The bond preconditioner's reduced stencil (linear: pcg_bond, issue 8).
+Family sub_family(const Points& points, const Family& family, const FamilyOptions& options,
+                  double radius, std::vector<Index>& parent);
+
 /// Points cut off from every support (a fragment, issue 3): the connected components of
 /// the graph whose edges are the unbroken bonds (i - j joined where bond i -> j is not
 /// broken[b]), and per point 1 where its component holds no anchored point (anchored[i] =

@@ -1129,6 +1129,8 @@ const Schema<SolverSpec>& solver_schema() {
                                                    {"pcg_bond", LinearSolverChoice::pcg_bond}}),
       number<SolverSpec>("linear_rtol", [](auto& t) -> auto& { return t.linear_rtol; },
                          {.check = in_range(0, 1, false, false)}),
+      number<SolverSpec>("pcg_bond_radius", [](auto& t) -> auto& { return t.pcg_bond_radius; },
+                         {.check = at_least(1.5)}),
       enumeration<SolverSpec, PreconditionerChoice>(
           "preconditioner", [](auto& t) -> auto& { return t.preconditioner; },
           {{"auto", PreconditionerChoice::automatic},

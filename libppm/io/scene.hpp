@@ -294,6 +294,9 @@ struct SolverSpec {
   FactorizationReuseChoice reuse = FactorizationReuseChoice::krylov;
   int refactorize_after = 20;  ///< krylov reuse: GMRES iterations before refactorizing
   bool matrix_free = true;     ///< krylov reuse: the mechanical GMRES differences the residual
+  /// linear: pcg_bond: the preconditioner's bond stiffness keeps the bonds no longer than
+  /// this many lattice spacings (the whole family from delta / d on).
+  double pcg_bond_radius = 1.75;
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)
   /// A flow stage whose converged water balance is off by more than this (relative to the

@@ -294,6 +294,8 @@ struct Mechanics::Impl {
   /// force_fused's per-point matrices: C = P K^-1 + s (1 - F) - (S p) W K^-1 (an intact
   /// bond's total state per unit omega is C xi + s eta) and B = -(S p) W K^-1 (a broken one).
   mutable std::vector<double> cmat, bmat;
+  /// force_fused's per-point W K^-1 (only with per-bond water loads, load_correction).
+  mutable std::vector<double> gmat;
   /// force_fused_ordinary's per-point coefficients: t = rho omega (oa e + oc |xi|).
   mutable std::vector<double> oa, oc;
   mutable std::vector<double> wpoint;           ///< [n] energy density
@@ -405,6 +407,28 @@ struct Mechanics::Impl {
     return !water_on(k, b)       ? 0.0
            : (fbond && fbond[b]) ? fsp[fbond[b] == 2 ? fam.neighbors[b] : k]
                                  : sp[k];
+  }
+
+  /// The fused residuals assume the water load S p of the point on each of its bonds;
+  /// bond_load differs on fracture-flagged bonds and at hanging points. For the pair
+  /// b = (i -> j), r = (j -> i), x = xi_b, the water part of T_i<b> - T_j<r> is
+  ///   -omega_b q_i<b> G_i x - omega_r q_j<r> G_j x
+  /// (G = W K^-1 at correspondence points, K_w^-1 at ordinary ones: bond_state's kernels),
+  /// so the fused sum is short of what bond_state gives by V_j times this term with
+  /// q<b> -> S p - q<b>; it adds that to acc (nothing where both loads are S p).
+  template <int D>
+  void load_correction(const double* g, Index i, Index b, double* acc) const {
+    const Index j = fam.neighbors[b];
+    const Index r = fam.reverse[b];
+    const double di = sp[i] - bond_load(i, b), dj = sp[j] - bond_load(j, r);
+    if (di == 0.0 && dj == 0.0) return;
+    constexpr int D2 = D * D;
+    const double* x = xi.data() + b * D;
+    double gi[D], gj[D];
+    matvec<D>(g + i * D2, x, gi);
+    matvec<D>(g + j * D2, x, gj);
+    const double ci = pts.volume[j] * omega[b] * di, cj = pts.volume[j] * omega[r] * dj;
+    for (int c = 0; c < D; ++c) acc[c] += ci * gi[c] + cj * gj[c];
   }
 
   /// n = Y/|Y| (xi/|xi| at |Y| = 0), |Y| and e = |Y| - |xi| of bond b into bn, by, be.
@@ -972,9 +996,10 @@ void Mechanics::Impl::bond_state(Index k, Index b, const double* eta, double* te
 // Pass 2: f_int,i = -V_i sum_j V_j (T_i<ij> - T_j<ji>).
 template <int D>
 void Mechanics::Impl::force(const double* u, double* f) const {
-  // The fused path covers the common case: correspondence points everywhere, one load per
-  // point (no fracture-flagged bonds), no hanging points, the consistent water force.
-  if (!fbond && !any_hanging && !opt.paper_water_force) {
+  // The fused path covers the common case: correspondence points everywhere (or ordinary
+  // points everywhere) and the consistent water force; bonds whose water load is not their
+  // point's S p (fracture-flagged bonds, bonds at hanging points) add a correction.
+  if (opt.fused_residual && !opt.paper_water_force) {
     if (all_correspondence) {
       force_fused<D>(u, f);
       return;
@@ -1021,6 +1046,8 @@ void Mechanics::Impl::force_fused(const double* u, double* f) const {
   const double* vol = pts.volume.data();
   cmat.resize(static_cast<std::size_t>(n) * D2);
   bmat.resize(static_cast<std::size_t>(n) * D2);
+  const bool per_bond_load = fbond || any_hanging;
+  if (per_bond_load) gmat.resize(static_cast<std::size_t>(n) * D2);
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (Index k = 0; k < n; ++k) {
     const double* ki = kinv.data() + k * D2;
@@ -1039,6 +1066,7 @@ void Mechanics::Impl::force_fused(const double* u, double* f) const {
         }
         bq[a * D + e] = -q * wa;
         c[a * D + e] = pa + s * ((a == e ? 1.0 : 0.0) - fk[a * D + e]) - q * wa;
+        if (per_bond_load) gmat[k * D2 + a * D + e] = wa;
       }
   }
 #pragma omp parallel for num_threads(nt) schedule(static)
@@ -1067,6 +1095,7 @@ void Mechanics::Impl::force_fused(const double* u, double* f) const {
         const double se = omega[b] * si + wr * stab[j];
         for (int c = 0; c < D; ++c) acc[c] += vj * (wr * mx[c] + se * (uj[c] - ui[c]));
       }
+      if (per_bond_load) load_correction<D>(gmat.data(), i, b, acc);
     }
     for (int c = 0; c < D; ++c) f[i * D + c] = -vol[i] * acc[c];
   }
@@ -1085,6 +1114,7 @@ void Mechanics::Impl::force_fused_ordinary(const double* u, double* f) const {
   const double* vol = pts.volume.data();
   oa.resize(n);
   oc.resize(n);
+  const bool per_bond_load = fbond || any_hanging;
   bool wet = false;
   for (Index k = 0; k < n; ++k) {
     const MaterialConstants& m = mats[mat_of[k]];
@@ -1119,6 +1149,7 @@ void Mechanics::Impl::force_fused_ordinary(const double* u, double* f) const {
         const double w = vj * wr * sp[j];
         for (int c = 0; c < D; ++c) acc[c] -= w * a[c];
       }
+      if (per_bond_load) load_correction<D>(kinv_w.data(), i, b, acc);
     }
     if (sp[i] != 0.0) {
       double a[D];

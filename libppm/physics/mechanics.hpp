@@ -50,6 +50,11 @@ struct MechanicsOptions {
   /// pressure pulls the crack faces together. Small strain only (the constructor refuses
   /// neo-Hookean points).
   bool paper_water_force = false;
+  /// The residual folds each pair's two force states into per-point matrices (mechanics.cpp
+  /// force_fused, force_fused_ordinary) where every point is a correspondence point or every
+  /// point an ordinary one; false: the per-bond force states everywhere (the reference path
+  /// the tests compare it with; the same numbers to round-off, 5-10x slower).
+  bool fused_residual = true;
 };
 
 /// Water load on the skeleton (design §6.1): per point, S_r * p_w (the product the

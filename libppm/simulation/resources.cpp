@@ -73,10 +73,13 @@ MemoryEstimate estimate(const io::Scene& scene, Index points, bool pcg) {
     const double stencil2 =
         static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
     const double nnz = n * stencil2 * dim * dim;
-    // pcg_bond factors the bond stiffness (the delta stencil) instead, held twice (given and
-    // with the Dirichlet rows) plus CHOLMOD's triangle; matrix-free it assembles no tangent.
+    // pcg_bond factors the bond stiffness (of the bonds within solver.pcg_bond_radius)
+    // instead, held twice (given and with the Dirichlet rows) plus CHOLMOD's triangle;
+    // matrix-free it assembles no tangent.
     const bool operator_only = pcg && scene.solver.matrix_free;
-    const double nnz_p = n * (family + 1) * dim * dim;
+    const double pre_family = static_cast<double>(
+        discretization::family_stencil(dim, std::min(scene.solver.pcg_bond_radius, m)).size());
+    const double nnz_p = n * (pre_family + 1) * dim * dim;
     e.tangent_nonzeros = static_cast<Index>(std::min(operator_only ? nnz_p : nnz, 9.0e18));
     e.tangent_bytes =
         (operator_only ? 0.0 : nnz * (16.0 * 2.5 + 8.0)) + (pcg ? nnz_p * 16.0 * 2.5 : 0.0);

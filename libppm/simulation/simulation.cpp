@@ -217,16 +217,22 @@ struct Simulation::Impl {
   bool inertia = false;
   bool fracture = false;
   bool rigid = false;  // flow only on a rigid skeleton: no displacement unknowns (design §7)
-  // pcg_bond: the bond-based delta-stencil stiffness that preconditions CG (issue 8).
+  // pcg_bond: the bond-based stiffness that preconditions CG (issue 8), on the bonds no
+  // longer than solver.pcg_bond_radius lattice spacings (pre_family; its bond k is bond
+  // pre_parent[k] of the family), with the micromodulus of that radius as horizon.
   std::vector<double> micro;
   linalg::CsrMatrix bond_k;
+  discretization::Family pre_family;
+  std::vector<Index> pre_parent;
+  std::vector<std::uint8_t> pre_broken;
   void update_preconditioner() {
     if (micro.empty()) return;
     discretization::FamilyOptions fo;
     fo.horizon_ratio = model.horizon / model.points.spacing;
     fo.periodic = model.periodic;
     fo.period = model.period;
-    physics::bond_stiffness(model.points, model.family, fo, broken, micro, bond_k, mech_threads);
+    for (std::size_t k = 0; k < pre_parent.size(); ++k) pre_broken[k] = broken[pre_parent[k]];
+    physics::bond_stiffness(model.points, pre_family, fo, pre_broken, micro, bond_k, mech_threads);
     linalg::set_preconditioner_matrix(*linear, bond_k);
   }
   int mech_threads = 1;
@@ -513,14 +519,24 @@ struct Simulation::Impl {
     // Dry tangents are symmetric (all models are hyperelastic): CHOLMOD.
     linear = linalg::make_linear_solver(lo);
     if (lo.kind == linalg::LinearSolverKind::pcg_bond) {
+      // The reduced stencil (docs/numerics.md, "Bond preconditioner"): in 3D at m = 3 the
+      // 26-neighbour cube (1.75 d) factors 7x and applies 5x faster than the delta stencil
+      // for 1.1x the CG iterations.
+      const double radius = std::min(s.solver.pcg_bond_radius * m.points.spacing, m.horizon);
+      discretization::FamilyOptions fo;
+      fo.horizon_ratio = m.horizon / m.points.spacing;
+      fo.periodic = m.periodic;
+      fo.period = m.period;
+      pre_family = discretization::sub_family(m.points, m.family, fo, radius, pre_parent);
+      pre_broken.assign(pre_parent.size(), 0);
       micro.assign(n_points, 0.0);
       for (Index i = 0; i < n_points; ++i) {
         const auto& mod =
             std::visit([](const auto& mm) -> const material::ElasticModuli& { return mm.moduli; },
                        s.materials[m.points.region[i]].model);
-        micro[i] = material::micromodulus(mod, dim, m.horizon);
+        micro[i] = material::micromodulus(mod, dim, radius);
       }
-      bond_k = physics::bond_stiffness_pattern(m.points, m.family);
+      bond_k = physics::bond_stiffness_pattern(m.points, pre_family);
       update_preconditioner();
       if (operator_mechanics) {
         double s_diag = 0.0;

@@ -14,6 +14,10 @@
 //            solve path).
 //   solver3d n threads  3D cracked correspondence block: CHOLMOD, Jacobi-CG, pcg_bond,
 //            matrix-free CG (plain and bond-preconditioned): iterations and times.
+//   precond dim n threads m r...  a cracked n^dim block at horizon m d (solver3d's in 3D
+//            at m = 3), matrix-free CG preconditioned by the bond stiffness of the bonds no
+//            longer than r d (r = m: the whole family): factor, apply and CG times and
+//            iterations per r.
 // Every timing repeats until 0.4 s or 3 repetitions and keeps the minimum.
 #include <chrono>
 #include <cmath>
@@ -475,9 +479,119 @@ json solver3d(int n, int threads, bool with_direct) {
 
 }  // namespace
 
+// The bond preconditioner on a reduced stencil (issue 8): the delta-stencil bond
+// stiffness of bonds no longer than r (r = delta: pcg_bond's), micromodulus of horizon r,
+// against the matrix-free correspondence operator of the cracked 3D block of solver3d:
+// factor flops, factorize and apply times, CG iterations and solve time per radius.
+json precond(int dim, int n, int threads, double m, const std::vector<double>& radii) {
+  auto l = make_lattice(dim, n, m, "correspondence_elastic");
+  auto& pts = l->model.points;
+  auto& fam = l->model.family;
+  // Pre-cut crack across the last axis (z in 3D, y in 2D) from x = 0 to the middle.
+  const int ax = dim - 1;
+  const double d = 1e-3, zc = (n / 2 - 0.5) * d + pts.origin[ax], xc = 0.5 * n * d + pts.origin[0];
+  fam.precut.assign(fam.num_bonds(), 0);
+  for (Index i = 0; i < pts.size(); ++i)
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      const double* xi = pts.coords(i);
+      const double* xj = pts.coords(fam.neighbors[b]);
+      if ((xi[ax] - zc) * (xj[ax] - zc) < 0.0 && xi[0] < xc && xj[0] < xc) fam.precut[b] = 1;
+    }
+  const auto mech = make_mechanics(*l, threads);
+  const Index np = pts.size(), nd = np * dim;
+  std::int64_t zmin = pts.lattice[ax], zmax = pts.lattice[ax];
+  for (Index i = 0; i < np; ++i) {
+    zmin = std::min(zmin, pts.lattice[i * dim + ax]);
+    zmax = std::max(zmax, pts.lattice[i * dim + ax]);
+  }
+  std::vector<std::uint8_t> fixed(nd, 0);
+  std::vector<double> rhs(nd, 0.0);
+  for (Index i = 0; i < np; ++i) {
+    const auto z = pts.lattice[i * dim + ax];
+    for (int c = 0; c < dim; ++c) {
+      if (z <= zmin + 1) fixed[i * dim + c] = 1;
+      if (z == zmax) rhs[i * dim + c] = c == 0 ? 1.0 : c == ax ? 0.5 : 0.0;
+    }
+  }
+  std::vector<double> zero(nd, 0.0), f0(nd), tmp(nd);
+  mech->internal_force(zero, {}, f0);
+  auto mf_apply = [&](std::span<const double> v, std::span<double> y) {
+    for (Index r = 0; r < nd; ++r) tmp[r] = fixed[r] ? 0.0 : v[r];
+    mech->internal_force(tmp, {}, y);
+    for (Index r = 0; r < nd; ++r) y[r] = fixed[r] ? v[r] : y[r] - f0[r];
+  };
+  json out = {{"n", n},     {"points", np},
+              {"dofs", nd}, {"threads", threads},
+              {"m", m},     {"bonds_per_point", static_cast<double>(fam.num_bonds()) / np}};
+  ppm::linalg::LinearSolverOptions o;
+  o.threads = threads;
+  const auto& moduli =
+      std::get<ppm::material::CorrespondenceElastic>(l->scene.materials[0].model).moduli;
+  for (const double ratio : radii) {
+    const double r = ratio * d;
+    // The sub-family of bonds with |xi| <= r, its reverse index remapped.
+    ppm::discretization::Family sub;
+    std::vector<Index> map(fam.num_bonds(), -1);
+    sub.offsets.push_back(0);
+    for (Index i = 0; i < np; ++i) {
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const double* xi = pts.coords(i);
+        const double* xj = pts.coords(fam.neighbors[b]);
+        double len2 = 0.0;
+        for (int c = 0; c < dim; ++c) len2 += (xj[c] - xi[c]) * (xj[c] - xi[c]);
+        if (len2 > r * r * (1.0 + 1e-9)) continue;
+        map[b] = sub.num_bonds();
+        sub.neighbors.push_back(fam.neighbors[b]);
+        sub.precut.push_back(fam.precut[b]);
+      }
+      sub.offsets.push_back(sub.num_bonds());
+    }
+    sub.reverse.resize(sub.num_bonds());
+    for (Index b = 0; b < fam.num_bonds(); ++b)
+      if (map[b] >= 0) sub.reverse[map[b]] = map[fam.reverse[b]];
+    ppm::linalg::CsrMatrix p = ppm::physics::bond_stiffness_pattern(pts, sub);
+    const double c = ppm::material::micromodulus(moduli, dim, r);
+    ppm::physics::bond_stiffness(pts, sub, {}, sub.precut, std::vector<double>(np, c), p, threads);
+    ppm::linalg::apply_dirichlet(p, fixed, 1.0);
+    auto chol = ppm::linalg::make_linear_solver(o);
+    auto t0 = Clock::now();
+    try {
+      chol->analyze(p);
+      chol->factorize(p);
+    } catch (const ppm::NumericalError& e) {  // too few bonds for a stable spring lattice
+      out["radii"].push_back({{"radius_over_d", ratio}, {"error", e.what()}});
+      continue;
+    }
+    const double pf = seconds_since(t0);
+    std::vector<double> x(nd), y(nd);
+    t0 = Clock::now();
+    int reps = 0;
+    do {
+      chol->solve(rhs, y);
+      ++reps;
+    } while (seconds_since(t0) < 0.4 && reps < 3);
+    const double apply = seconds_since(t0) / reps;
+    t0 = Clock::now();
+    const auto res = ppm::linalg::preconditioned_cg(
+        mf_apply, [&](std::span<const double> in, std::span<double> yy) { chol->solve(in, yy); },
+        rhs, x, 1e-8, 5000, threads);
+    out["radii"].push_back({{"radius_over_d", ratio},
+                            {"bonds_per_point", static_cast<double>(sub.num_bonds()) / np},
+                            {"nnz", p.nnz()},
+                            {"factor_flops", chol->stats().factorization_flops},
+                            {"solve_flops", chol->stats().solve_flops},
+                            {"factorize_s", pf},
+                            {"apply_s", apply},
+                            {"cg_iterations", res.iterations},
+                            {"converged", res.converged},
+                            {"cg_solve_s", seconds_since(t0)}});
+  }
+  return out;
+}
+
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: bench_perf machine|residual|tangent|step|solver3d ...\n");
+    std::fprintf(stderr, "usage: bench_perf machine|residual|tangent|step|solver3d|precond ...\n");
     return 2;
   }
   const std::string what = argv[1];
@@ -498,6 +612,10 @@ int main(int argc, char** argv) {
   } else if (what == "step" && argc >= 5) {
     out =
         step(arg(2), arg(3), arg(4), argc > 5 ? argv[5] : "auto", argc > 6 ? argv[6] : "quadratic");
+  } else if (what == "precond" && argc >= 7) {
+    std::vector<double> radii;
+    for (int i = 6; i < argc; ++i) radii.push_back(std::atof(argv[i]));
+    out = precond(arg(2), arg(3), arg(4), std::atof(argv[5]), radii);
   } else if (what == "solver3d" && argc >= 5) {
     out = solver3d(arg(2), arg(3), arg(4) != 0);
   } else {

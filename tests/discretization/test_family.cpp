@@ -88,7 +88,7 @@ void expect_equal_to_brute_force(const Points& p, const Family& f, double m) {
   }
 }
 
-void expect_symmetric_with_reverse(const Family& f) {
+void expect_symmetric_with_reverse(const Family& f, bool cut = false) {
   ASSERT_EQ(f.reverse.size(), f.neighbors.size());
   ASSERT_EQ(f.precut.size(), f.neighbors.size());
   for (Index i = 0; i < f.num_points(); ++i) {
@@ -100,7 +100,7 @@ void expect_symmetric_with_reverse(const Family& f) {
       ASSERT_LT(r, f.end(j));
       EXPECT_EQ(f.neighbors[r], i);
       EXPECT_EQ(f.reverse[r], b);
-      EXPECT_EQ(f.precut[b], 0);
+      if (!cut) EXPECT_EQ(f.precut[b], 0);
     }
   }
 }
@@ -318,6 +318,47 @@ TEST(BuildFamilies, PeriodTooSmallIsAnInputError) {
   opt.periodic = {true, false, false};
   opt.period = {5, 0, 0};  // smaller than the extent
   EXPECT_THROW(build_families(p, opt), InputError);
+}
+
+// The bond preconditioner's reduced stencil (sub_family): on a periodic 3D lattice every
+// point keeps the 18 (r = 1.5 d) or 26 (r = 1.75 d) lattice neighbours of the stencil, the
+// reverse index pairs the kept bonds, parent names the same bond (neighbour and pre-cut
+// flag) in the family, and r = delta keeps the family itself.
+TEST(SubFamily, KeepsTheBondsWithinTheRadiusWithTheirReverse) {
+  const double d = 0.5;
+  const Points p = make_points(3, d, box_sites(3, 9, 8, 10));
+  FamilyOptions opt;
+  opt.horizon_ratio = 3.0;
+  opt.periodic = {true, true, true};
+  Family f = build_families(p, opt);
+  f.precut.assign(f.num_bonds(), 0);
+  for (Index b = 0; b < f.num_bonds(); b += 5) f.precut[b] = 1;
+  for (const auto& [ratio, count] :
+       std::vector<std::pair<double, std::size_t>>{{1.5, 18}, {1.75, 26}, {3.0, 122}}) {
+    ASSERT_EQ(family_stencil(3, ratio).size(), count);
+    std::vector<Index> parent;
+    const Family s = sub_family(p, f, opt, ratio * d, parent);
+    ASSERT_EQ(s.num_points(), p.size());
+    ASSERT_EQ(static_cast<Index>(parent.size()), s.num_bonds());
+    for (Index i = 0; i < p.size(); ++i) {
+      ASSERT_EQ(static_cast<std::size_t>(s.end(i) - s.begin(i)), count) << "r " << ratio;
+      for (Index k = s.begin(i); k < s.end(i); ++k) {
+        const Index b = parent[k];
+        EXPECT_TRUE(b >= f.begin(i) && b < f.end(i));
+        EXPECT_EQ(s.neighbors[k], f.neighbors[b]);
+        EXPECT_EQ(s.precut[k], f.precut[b]);
+        EXPECT_EQ(parent[s.reverse[k]], f.reverse[b]);
+        double xi[3];
+        bond_vector(p, opt, i, s.neighbors[k], xi);
+        EXPECT_LE(std::hypot(xi[0], xi[1], xi[2]), ratio * d * (1 + 1e-12));
+      }
+    }
+    expect_symmetric_with_reverse(s, true);
+    if (ratio == 3.0) {
+      EXPECT_EQ(s.neighbors, f.neighbors);
+      EXPECT_EQ(s.reverse, f.reverse);
+    }
+  }
 }
 
 TEST(BondVector, OpenAxesUseCoordinates) {

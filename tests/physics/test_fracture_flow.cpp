@@ -651,9 +651,11 @@ TEST(FractureWaterForce, MechanicsKernel) {
   const auto sp = random_vector(np, -3e4, -1e4, 31);
   const auto u = random_vector(nd, -1e-4 * d, 1e-4 * d, 37);
   std::vector<double> f0(nd), f1(nd), f2(nd);
-  // Without flags the residual takes the fused path (one load per point; mechanics.cpp
-  // force_fused): the per-bond path's numbers to round-off.
-  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f1);
+  // The fused residual (mechanics.cpp force_fused) against the per-bond reference path:
+  // the same numbers to round-off; all-zero flags change nothing.
+  mo.fused_residual = false;
+  ppm::physics::Mechanics ref(s.points, s.family, {{ce, {}}}, std::vector<std::int32_t>(np, 0), mo);
+  ref.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f1);
   const std::vector<std::uint8_t> none(s.family.num_bonds(), 0);
   const std::vector<double> other = random_vector(np, -5e3, 0.0, 41);
   mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, none, other}, f0);
@@ -663,6 +665,8 @@ TEST(FractureWaterForce, MechanicsKernel) {
     fmax = std::max(fmax, std::abs(f0[q]));
   }
   EXPECT_LT(fused, 1e-12 * fmax);
+  mech.internal_force(u, ppm::physics::WaterLoad{sp, {}}, f1);
+  EXPECT_EQ(f0, f1);
   mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), sp}, f1);
   EXPECT_EQ(f0, f1);
   mech.internal_force(u, ppm::physics::WaterLoad{sp, {}, ff.gamma_force(), other}, f2);
@@ -947,11 +951,12 @@ TEST(UndrainedFracture, NeoHookeanMechanicsTangentMatchesCentralDifferences) {
     for (const bool crossing : {false, true}) check_fracture_load_tangent(dim, crossing, true);
 }
 
-// The fused residual (mechanics.cpp force_fused, taken with one load per point, no hanging
-// point, the consistent water force; force_fused_ordinary for the ordinary model) against
-// the bond-state path (forced by an all-zero fracture flag array): small strain,
-// neo-Hookean and ordinary, 2D and 3D, dry and wet, a pre-cut crack and 10 % random broken
-// bonds.
+// The fused residual (mechanics.cpp force_fused; force_fused_ordinary for the ordinary
+// model) against the per-bond reference path (MechanicsOptions::fused_residual = false):
+// small strain, neo-Hookean and ordinary, 2D and 3D, dry and wet, a pre-cut crack and 10 %
+// random broken bonds; wet also with per-bond water loads: fracture-flagged broken bonds
+// (flags 1 and 2, their own S_f p_f) and a detached fragment (hanging points, no water
+// force on their bonds).
 TEST(FusedResidual, MatchesTheBondStatePath) {
   const double d = 0.01;
   for (const int dim : {2, 3})
@@ -972,27 +977,42 @@ TEST(FusedResidual, MatchesTheBondStatePath) {
       for (int a = 0; a < dim; ++a) sigma0[a * dim + a] = -5.0e3 * (a + 1);
       ppm::physics::Mechanics mech(s.points, s.family, {{mm, sigma0}},
                                    std::vector<std::int32_t>(np, 0), mo);
+      mo.fused_residual = false;
+      ppm::physics::Mechanics ref(s.points, s.family, {{mm, sigma0}},
+                                  std::vector<std::int32_t>(np, 0), mo);
       std::vector<std::uint8_t> broken = s.family.precut;
       std::mt19937 gen(5);
       for (Index b = 0; b < nb; ++b)
         if (gen() % 10 == 0) broken[b] = broken[s.family.reverse[b]] = 1;
       ASSERT_TRUE(mech.update_bonds(broken).points.empty());
+      ASSERT_TRUE(ref.update_bonds(broken).points.empty());
       const auto sp = random_vector(np, -3e4, -1e4, 31);
+      const auto fsp = random_vector(np, -8e4, 2e4, 43);
       const auto u = random_vector(nd, -1e-3 * d, 1e-3 * d, 37);
-      const std::vector<std::uint8_t> none(nb, 0);
-      for (const bool wet : {false, true}) {
+      std::vector<std::uint8_t> flags(nb, 0);
+      for (Index b = 0; b < nb; ++b)
+        if (broken[b] && gen() % 2 == 0) flags[b] = static_cast<std::uint8_t>(1 + gen() % 2);
+      auto compare = [&](const ppm::physics::WaterLoad& w, const char* what) {
         std::vector<double> fused(nd), generic(nd);
-        const auto load = wet ? std::span<const double>(sp) : std::span<const double>();
-        mech.internal_force(u, ppm::physics::WaterLoad{load, {}}, fused);
-        mech.internal_force(u, ppm::physics::WaterLoad{load, {}, none, sp}, generic);
+        mech.internal_force(u, w, fused);
+        ref.internal_force(u, w, generic);
         double diff = 0.0, fmax = 0.0;
         for (Index q = 0; q < nd; ++q) {
           diff = std::max(diff, std::abs(fused[q] - generic[q]));
           fmax = std::max(fmax, std::abs(generic[q]));
         }
         EXPECT_GT(fmax, 0.0);
-        EXPECT_LT(diff, 1e-12 * fmax) << "dim " << dim << " model " << model << " wet " << wet;
-      }
+        EXPECT_LT(diff, 1e-12 * fmax) << "dim " << dim << " model " << model << " " << what;
+      };
+      compare(ppm::physics::WaterLoad{}, "dry");
+      compare(ppm::physics::WaterLoad{sp, {}}, "wet");
+      compare(ppm::physics::WaterLoad{sp, {}, flags, fsp}, "fracture-flagged bonds");
+      std::vector<std::uint8_t> detached(np, 0);
+      for (Index i = 0; i < np; i += 7) detached[i] = 1;
+      mech.set_detached_points(detached);
+      ref.set_detached_points(detached);
+      compare(ppm::physics::WaterLoad{sp, {}}, "hanging points");
+      compare(ppm::physics::WaterLoad{sp, {}, flags, fsp}, "hanging points and flagged bonds");
     }
 }
 

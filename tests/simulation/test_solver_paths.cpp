@@ -17,7 +17,7 @@
 namespace ppm::simulation {
 namespace {
 
-std::string block_scene(const std::string& linear, bool matrix_free) {
+std::string block_scene(const std::string& linear, bool matrix_free, double radius = 1.75) {
   std::ostringstream os;
   os << "ppm: 1\ndimension: 3\ngeometry:\n"
      << "  domain: {box: {min: [0, 0, 0], max: [0.008, 0.008, 0.008]}}\n"
@@ -33,8 +33,8 @@ std::string block_scene(const std::string& linear, bool matrix_free) {
      << "  - {set: top, displacement: {x: 0, y: '4.0e-6*t', z: 0}}\n"
      << "time: {end: 3, step: 1}\n"
      << "solver: {newton: {rtol: 1.0e-10}, linear: " << linear
-     << ", linear_rtol: 1.0e-12, factorization: {matrix_free: " << (matrix_free ? "true" : "false")
-     << "}}\n";
+     << ", linear_rtol: 1.0e-12, pcg_bond_radius: " << radius
+     << ", factorization: {matrix_free: " << (matrix_free ? "true" : "false") << "}}\n";
   return os.str();
 }
 
@@ -44,8 +44,8 @@ TEST(SolverPaths, BondPreconditionedCgMatchesCholmodWithBreakage) {
     Index broken = 0;
     long tangents = 0;
   };
-  auto run = [](const char* linear, bool matrix_free) {
-    const auto scene = io::parse_scene_text(block_scene(linear, matrix_free), "block.yaml");
+  auto run = [](const char* linear, bool matrix_free, double radius = 1.75) {
+    const auto scene = io::parse_scene_text(block_scene(linear, matrix_free, radius), "block.yaml");
     const auto model = build_model(scene);
     Simulation sim(scene, model);
     const auto summary = sim.run({});
@@ -54,19 +54,23 @@ TEST(SolverPaths, BondPreconditionedCgMatchesCholmodWithBreakage) {
     return Run{std::vector<double>(u.begin(), u.end()), sim.broken_bond_count(),
                summary.mechanics_times.jacobians};
   };
+  // The default preconditioner (the 26-neighbour stencil, pcg_bond_radius 1.75) and the
+  // whole delta stencil (3).
   const Run direct = run("cholmod", true), pcg = run("pcg_bond", false),
-            free = run("pcg_bond", true);
+            free = run("pcg_bond", true), full = run("pcg_bond", true, 3.0);
   EXPECT_GT(direct.broken, 0);
   EXPECT_GT(pcg.tangents, 0);
   EXPECT_EQ(free.tangents, 0) << "matrix-free pcg_bond assembles no tangent";
-  for (const Run* r : {&pcg, &free}) {
+  for (const Run* r : {&pcg, &free, &full}) {
     ASSERT_EQ(direct.u.size(), r->u.size());
     double diff = 0.0, scale = 0.0;
     for (std::size_t i = 0; i < direct.u.size(); ++i) {
       diff = std::max(diff, std::abs(direct.u[i] - r->u[i]));
       scale = std::max(scale, std::abs(direct.u[i]));
     }
-    const char* what = r == &pcg ? "pcg_bond" : "pcg_bond matrix-free";
+    const char* what = r == &pcg    ? "pcg_bond"
+                       : r == &free ? "pcg_bond matrix-free"
+                                    : "pcg_bond matrix-free, delta stencil";
     std::cout << "broken bonds: " << direct.broken << " (cholmod), " << r->broken << " (" << what
               << "); max |u - u_direct| / max |u| = " << diff / scale << "\n";
     EXPECT_EQ(direct.broken, r->broken) << what;
@@ -75,8 +79,8 @@ TEST(SolverPaths, BondPreconditionedCgMatchesCholmodWithBreakage) {
 }
 
 // The memory estimate follows the solver: matrix-free pcg_bond holds no 2 delta tangent
-// and factors the delta-stencil bond stiffness, so a 3D block of 10^6 points at m = 3 needs
-// a fraction of what CHOLMOD on the assembled tangent would.
+// and factors the bond stiffness of the 26-neighbour stencil, so a 3D block of 10^6 points
+// at m = 3 needs a fraction of what CHOLMOD on the assembled tangent would.
 TEST(SolverPaths, MemoryEstimateFollowsTheSolver) {
   auto estimate = [](const char* linear, bool matrix_free) {
     return estimate_memory(io::parse_scene_text(block_scene(linear, matrix_free), "block.yaml"),
