@@ -578,13 +578,16 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
         const double rr = phir - dot<D>(gj, xr);
         at(j) += f * (lamj * dot<D>(hj, wr) - dlam(j) * dot<D>(gj, wr) +
                       omega[r] * cj * (1.0 - dot<D>(hj, xr)) - dcj * omega[r] * rr);
+        // Through grad Phi_j (p_l, l in the family of j): f (-lam_j V_l w_d . w_r -
+        // omega_r c_j (delta_li - V_l w_d . x_r)) = V_l w_d . u - f omega_r c_j delta_li
+        // with u = f (omega_r c_j x_r - lam_j w_r); r itself is intact, so l = i occurs.
+        double u[D];
+        for (int c = 0; c < D; ++c) u[c] = f * (omega[r] * cj * xr[c] - lamj * wr[c]);
+        at(i) -= f * omega[r] * cj;
         for (Index d = fam.begin(j); d < fam.end(j); ++d) {
           if (broken[d]) continue;
           const Index l = fam.neighbors[d];
-          const double* wd = w.data() + d * D;
-          const double vl = vol[l];
-          at(l) += f * (-lamj * vl * dot<D>(wd, wr) -
-                        omega[r] * cj * ((l == i ? 1.0 : 0.0) - vl * dot<D>(wd, xr)));
+          at(l) += vol[l] * dot<D>(w.data() + d * D, u);
         }
       } else {
         const double kap = kap0[j] * kr[j];
