@@ -5,7 +5,8 @@
 # -DPPM_BUILD_BENCHMARKS=ON, build target bench_perf). LAMMPS (Debian `lammps`,
 # tools/install-deps --bench) is run on the same 125k-point 3D lattice when `lmp` exists.
 # Sizes can be trimmed by environment: PPM_BENCH_2D, PPM_BENCH_3D (points per axis),
-# PPM_BENCH_STEP (2D step sweep), PPM_BENCH_SOLVER3D. Every section has a time limit
+# PPM_BENCH_STEP (2D step sweep), PPM_BENCH_SOLVER3D, PPM_BENCH_PRECOND
+# (DIM:N:M:R,R,... per run). Every section has a time limit
 # (PPM_BENCH_LIMIT seconds, default 240) so the whole run stays bounded.
 set -uo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -50,6 +51,12 @@ for n in ${PPM_BENCH_STEP:-100 141 200 283}; do
 done
 for spec in ${PPM_BENCH_SOLVER3D:-12:1 16:0}; do
   emit solver3d "$bench" solver3d "${spec%%:*}" 2 "${spec##*:}"
+done
+# pcg_bond's preconditioner radius (docs/numerics.md, "Bond preconditioner"): the whole
+# delta stencil against the short bonds, 3D and 2D at m = 3 and 3D at m = 5.
+for spec in ${PPM_BENCH_PRECOND:-3:20:3:3,1.75,1.5 2:141:3:3,1.75 3:14:5:5,1.75}; do
+  IFS=: read -r pdim pn pm pr <<<"$spec"
+  emit precond "$bench" precond "$pdim" "$pn" 1 "$pm" ${pr//,/ }
 done
 
 # LAMMPS peri/lps: 50^3 = 125k points, horizon 3.05 d; one process, then two MPI ranks

@@ -133,6 +133,21 @@ def main(raw_path, out_path):
                     setup = v.get("setup_s", v.get("factorize_s", 0.0))
                     lines.append("    %-22s iterations %5d  setup %8.2f s  solve %8.2f s" % (
                         k, v.get("iterations", 0), setup, v["solve_s"]))
+    pc = ok("precond")
+    s["precond"] = pc
+    if pc:
+        lines.append("\npcg_bond preconditioner radius (matrix-free CG to 1e-8, cracked block, 1 thread)")
+        for r in pc:
+            lines.append("  %dD, N = %d points, m = %g:" % (r["dofs"] // r["points"],
+                                                          r["points"], r.get("m", 3)))
+            for v in r["radii"]:
+                if "error" in v:
+                    lines.append("    r = %.2f d: %s" % (v["radius_over_d"], v["error"]))
+                    continue
+                lines.append("    r = %.2f d (%5.1f bonds/pt): factorize %7.2f s, apply %.4f s, "
+                             "CG %3d iterations %7.2f s" % (
+                                 v["radius_over_d"], v["bonds_per_point"], v["factorize_s"],
+                                 v["apply_s"], v["cg_iterations"], v["cg_solve_s"]))
     if s["failed"]:
         lines.append("\nfailed: " + "; ".join(s["failed"]))
     json.dump(s, open(out_path, "w"), indent=1)
