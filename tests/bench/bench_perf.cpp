@@ -352,35 +352,70 @@ json step(int n, int threads, int steps, const std::string& linear, const std::s
 
 // ------------------------------------------------------------------ 3D solver study
 
-json solver3d(int n, int threads, bool with_direct) {
-  auto l = make_lattice(3, n, 3.0, "correspondence_elastic");
-  auto& pts = l->model.points;
-  auto& fam = l->model.family;
-  // Pre-cut crack: bonds crossing z = (n/2 - 1/2) d with both ends at x < n d / 2.
-  const double d = 1e-3, zc = (n / 2 - 0.5) * d + pts.origin[2], xc = 0.5 * n * d + pts.origin[0];
+// A cracked n^dim correspondence block at horizon m d: bonds crossing the last axis'
+// mid-plane (z in 3D, y in 2D) with both ends at x < n d / 2 pre-cut, the two lowest rows
+// clamped, the top row loaded (x: 1, last axis: 0.5), and the matrix-free operator
+// K v = f_int(v) - f_int(0) (f_int is linear for small strain), Dirichlet rows identity.
+struct CrackedBlock {
+  std::unique_ptr<Lattice> l;
+  std::unique_ptr<ppm::physics::Mechanics> mech;
+  Index np = 0, nd = 0;
+  std::vector<std::uint8_t> fixed;
+  std::vector<double> rhs, f0, tmp;
+  void apply(std::span<const double> v, std::span<double> y) {
+    for (Index r = 0; r < nd; ++r) tmp[r] = fixed[r] ? 0.0 : v[r];
+    mech->internal_force(tmp, {}, y);
+    for (Index r = 0; r < nd; ++r) y[r] = fixed[r] ? v[r] : y[r] - f0[r];
+  }
+};
+
+CrackedBlock cracked_block(int dim, int n, double m, int threads) {
+  CrackedBlock cb;
+  cb.l = make_lattice(dim, n, m, "correspondence_elastic");
+  auto& pts = cb.l->model.points;
+  auto& fam = cb.l->model.family;
+  const int ax = dim - 1;
+  const double d = 1e-3, zc = (n / 2 - 0.5) * d + pts.origin[ax], xc = 0.5 * n * d + pts.origin[0];
   fam.precut.assign(fam.num_bonds(), 0);
   for (Index i = 0; i < pts.size(); ++i)
     for (Index b = fam.begin(i); b < fam.end(i); ++b) {
       const double* xi = pts.coords(i);
       const double* xj = pts.coords(fam.neighbors[b]);
-      if ((xi[2] - zc) * (xj[2] - zc) < 0.0 && xi[0] < xc && xj[0] < xc) fam.precut[b] = 1;
+      if ((xi[ax] - zc) * (xj[ax] - zc) < 0.0 && xi[0] < xc && xj[0] < xc) fam.precut[b] = 1;
     }
-  const auto mech = make_mechanics(*l, threads);
-  const Index np = pts.size(), nd = np * 3;
-  std::int64_t zmin = pts.lattice[2], zmax = pts.lattice[2];
-  for (Index i = 0; i < np; ++i) {
-    zmin = std::min(zmin, pts.lattice[i * 3 + 2]);
-    zmax = std::max(zmax, pts.lattice[i * 3 + 2]);
+  cb.mech = make_mechanics(*cb.l, threads);
+  cb.np = pts.size();
+  cb.nd = cb.np * dim;
+  std::int64_t zmin = pts.lattice[ax], zmax = pts.lattice[ax];
+  for (Index i = 0; i < cb.np; ++i) {
+    zmin = std::min(zmin, pts.lattice[i * dim + ax]);
+    zmax = std::max(zmax, pts.lattice[i * dim + ax]);
   }
-  std::vector<std::uint8_t> fixed(nd, 0);
-  std::vector<double> rhs(nd, 0.0);
-  for (Index i = 0; i < np; ++i) {
-    const auto z = pts.lattice[i * 3 + 2];
-    for (int c = 0; c < 3; ++c) {
-      if (z <= zmin + 1) fixed[i * 3 + c] = 1;
-      if (z == zmax) rhs[i * 3 + c] = c == 0 ? 1.0 : c == 2 ? 0.5 : 0.0;
+  cb.fixed.assign(cb.nd, 0);
+  cb.rhs.assign(cb.nd, 0.0);
+  for (Index i = 0; i < cb.np; ++i) {
+    const auto z = pts.lattice[i * dim + ax];
+    for (int c = 0; c < dim; ++c) {
+      if (z <= zmin + 1) cb.fixed[i * dim + c] = 1;
+      if (z == zmax) cb.rhs[i * dim + c] = c == 0 ? 1.0 : c == ax ? 0.5 : 0.0;
     }
   }
+  const std::vector<double> zero(cb.nd, 0.0);
+  cb.f0.assign(cb.nd, 0.0);
+  cb.tmp.assign(cb.nd, 0.0);
+  cb.mech->internal_force(zero, {}, cb.f0);
+  return cb;
+}
+
+json solver3d(int n, int threads, bool with_direct) {
+  CrackedBlock cb = cracked_block(3, n, 3.0, threads);
+  const auto& l = cb.l;
+  auto& pts = l->model.points;
+  auto& fam = l->model.family;
+  const auto& mech = cb.mech;
+  const Index np = cb.np, nd = cb.nd;
+  const auto& fixed = cb.fixed;
+  const auto& rhs = cb.rhs;
   json out = {{"n", n}, {"points", np}, {"dofs", nd}, {"threads", threads}};
   const double rtol = 1e-8;
   ppm::linalg::LinearSolverOptions o;
@@ -398,14 +433,8 @@ json solver3d(int n, int threads, bool with_direct) {
   out["bond_stiffness_s"] = seconds_since(t0);
   out["bond_stiffness_nnz"] = p.nnz();
 
-  // Matrix-free operator: K v = f_int(v) - f_int(0) (f_int is linear for small strain).
-  std::vector<double> zero(nd, 0.0), f0(nd), tmp(nd);
-  mech->internal_force(zero, {}, f0);
-  auto mf_apply = [&](std::span<const double> v, std::span<double> y) {
-    for (Index r = 0; r < nd; ++r) tmp[r] = fixed[r] ? 0.0 : v[r];
-    mech->internal_force(tmp, {}, y);
-    for (Index r = 0; r < nd; ++r) y[r] = fixed[r] ? v[r] : y[r] - f0[r];
-  };
+  auto mf_apply = [&](std::span<const double> v, std::span<double> y) { cb.apply(v, y); };
+  const std::vector<double> zero(nd, 0.0);
   {
     // The eliminated P (same Dirichlet rows, unit diagonal there), factorized by CHOLMOD.
     ppm::linalg::CsrMatrix pe = p;
@@ -479,47 +508,20 @@ json solver3d(int n, int threads, bool with_direct) {
 
 }  // namespace
 
-// The bond preconditioner on a reduced stencil (issue 8): the delta-stencil bond
-// stiffness of bonds no longer than r (r = delta: pcg_bond's), micromodulus of horizon r,
-// against the matrix-free correspondence operator of the cracked 3D block of solver3d:
-// factor flops, factorize and apply times, CG iterations and solve time per radius.
+// The bond preconditioner on a reduced stencil (issue 8): the bond stiffness of the bonds
+// no longer than r (r = delta: the whole family), micromodulus of horizon r, against the
+// matrix-free correspondence operator of a cracked block (cracked_block; solver3d's in 3D
+// at m = 3): factor flops, factorize and apply times, CG iterations and solve time per r.
 json precond(int dim, int n, int threads, double m, const std::vector<double>& radii) {
-  auto l = make_lattice(dim, n, m, "correspondence_elastic");
+  CrackedBlock cb = cracked_block(dim, n, m, threads);
+  const auto& l = cb.l;
   auto& pts = l->model.points;
   auto& fam = l->model.family;
-  // Pre-cut crack across the last axis (z in 3D, y in 2D) from x = 0 to the middle.
-  const int ax = dim - 1;
-  const double d = 1e-3, zc = (n / 2 - 0.5) * d + pts.origin[ax], xc = 0.5 * n * d + pts.origin[0];
-  fam.precut.assign(fam.num_bonds(), 0);
-  for (Index i = 0; i < pts.size(); ++i)
-    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-      const double* xi = pts.coords(i);
-      const double* xj = pts.coords(fam.neighbors[b]);
-      if ((xi[ax] - zc) * (xj[ax] - zc) < 0.0 && xi[0] < xc && xj[0] < xc) fam.precut[b] = 1;
-    }
-  const auto mech = make_mechanics(*l, threads);
-  const Index np = pts.size(), nd = np * dim;
-  std::int64_t zmin = pts.lattice[ax], zmax = pts.lattice[ax];
-  for (Index i = 0; i < np; ++i) {
-    zmin = std::min(zmin, pts.lattice[i * dim + ax]);
-    zmax = std::max(zmax, pts.lattice[i * dim + ax]);
-  }
-  std::vector<std::uint8_t> fixed(nd, 0);
-  std::vector<double> rhs(nd, 0.0);
-  for (Index i = 0; i < np; ++i) {
-    const auto z = pts.lattice[i * dim + ax];
-    for (int c = 0; c < dim; ++c) {
-      if (z <= zmin + 1) fixed[i * dim + c] = 1;
-      if (z == zmax) rhs[i * dim + c] = c == 0 ? 1.0 : c == ax ? 0.5 : 0.0;
-    }
-  }
-  std::vector<double> zero(nd, 0.0), f0(nd), tmp(nd);
-  mech->internal_force(zero, {}, f0);
-  auto mf_apply = [&](std::span<const double> v, std::span<double> y) {
-    for (Index r = 0; r < nd; ++r) tmp[r] = fixed[r] ? 0.0 : v[r];
-    mech->internal_force(tmp, {}, y);
-    for (Index r = 0; r < nd; ++r) y[r] = fixed[r] ? v[r] : y[r] - f0[r];
-  };
+  const Index np = cb.np, nd = cb.nd;
+  const auto& fixed = cb.fixed;
+  const auto& rhs = cb.rhs;
+  const double d = 1e-3;
+  auto mf_apply = [&](std::span<const double> v, std::span<double> y) { cb.apply(v, y); };
   json out = {{"n", n},     {"points", np},
               {"dofs", nd}, {"threads", threads},
               {"m", m},     {"bonds_per_point", static_cast<double>(fam.num_bonds()) / np}};
