@@ -119,6 +119,13 @@ struct Flow::Impl {
                                      ///< V_j Phi_b / |xi_b| (degenerate)
   mutable std::vector<double> div;   ///< [n]
 
+  // State of linearize() (tangent_product), copied so that residuals in between leave it.
+  mutable bool linearized = false;
+  mutable std::vector<double> lin_p, lin_grad, lin_kr, lin_dkr;  ///< [n], [n*dim], [n], [n]
+  mutable std::vector<double> lin_diag;                          ///< [n] storage diagonal
+  mutable std::vector<double> lin_dq;                            ///< [nb] d Qh_b along v
+  mutable double lin_dt = 0.0;
+
   // Tangent pattern.
   mutable bool have_pattern = false;
   mutable linalg::CsrMatrix pattern;
@@ -144,6 +151,9 @@ struct Flow::Impl {
   void gather_divergence() const;
   template <int D>
   void tangent_rows(const double* p, const FlowStep& step, linalg::CsrMatrix& a) const;
+  template <int D>
+  void product(const double* v, double* out) const;
+  double storage_diagonal(Index i, const double* p, const FlowStep& step) const;
   void build_pattern() const;
   void check_step(const FlowStep& step) const;
 
@@ -487,6 +497,106 @@ void Flow::Impl::build_pattern() const {
   have_pattern = true;
 }
 
+// Storage and volume coupling of row i: V_i (A_n + dt vdot) m'(p), m' = C (1 + p/K_w) +
+// S/K_w (retention state of evaluate(p)).
+double Flow::Impl::storage_diagonal(Index i, const double* p, const FlowStep& step) const {
+  const MaterialConstants& m = mats[mat_of[i]];
+  const double vi = pts.volume[i];
+  const double an = m.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
+  const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
+  double dv = step.dt * vd;
+  double d = 0.0;
+  if (opt.paper_storage) {
+    // d/dp [A_n C(p) (p - p_n) + S(p) dv(p)], C = S' + S/K_w.
+    const double cap = dsat[i] + sat[i] / m.kw;
+    const double dcap = d2sat[i] + dsat[i] / m.kw;
+    if (!step.drained_compliance.empty()) {
+      const double cb = step.drained_compliance[i] / step.beta3;
+      dv += cb * (p[i] - step.pressure_reference[i]);
+      d += vi * sat[i] * cb;
+    }
+    d += vi * (an * (dcap * (p[i] - step.pressure_n[i]) + cap) + dsat[i] * dv);
+  } else {
+    const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
+    if (!step.drained_compliance.empty()) {
+      const double cb = step.drained_compliance[i] / step.beta3;
+      dv += cb * (p[i] - step.pressure_reference[i]);
+      d += vi * sat[i] * (1.0 + p[i] / m.kw) * cb;
+    }
+    d += vi * (an + dv) * mp;
+  }
+  return d;
+}
+
+// The tangent-linear of evaluate() + gather_divergence() at the linearize() state, along
+// v. Pass 1 per point i: the gradient's change G_i = sum_b V_j w_b (v_j - v_i) and, per
+// bond, dQh_b = -dlam_i v_i g_i . w_b - lam_i G_i . w_b - omega_b (dc_i v_i r_b + c_i dr_b),
+// dr_b = (v_j - v_i) - G_i . xi_b (bond-based at degenerate points); pass 2 the storage
+// diagonal and dt V_i sum_b (dQh_b - dQh_r) V_j, as the residual gathers Qh.
+template <int D>
+void Flow::Impl::product(const double* v, double* out) const {
+  const double* vol = pts.volume.data();
+  const double* p = lin_p.data();
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const MaterialConstants& m = mats[mat_of[i]];
+    const double pi = p[i], vi = v[i];
+    if (ok[i]) {
+      const double* hi = h.data() + i * D;
+      const double* gi = lin_grad.data() + i * D;
+      double gv[D];
+      for (int a = 0; a < D; ++a) gv[a] = -hi[a] * vi;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) continue;
+        const Index j = fam.neighbors[b];
+        const double s = vol[j] * v[j];
+        const double* wb = w.data() + b * D;
+        for (int a = 0; a < D; ++a) gv[a] += s * wb[a];
+      }
+      // As skr() / sdkr(): the paper's stabilization carries no k_r.
+      const bool paper = opt.stabilization == material::StabilizationForm::paper;
+      const double lami = m.mobility * lin_kr[i];
+      const double dlami = m.mobility * lin_dkr[i] * vi;
+      const double ci = cst0[i] * (paper ? 1.0 : lin_kr[i]);
+      const double dci = paper ? 0.0 : cst0[i] * lin_dkr[i] * vi;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) {
+          lin_dq[b] = 0.0;
+          continue;
+        }
+        const Index j = fam.neighbors[b];
+        const double* wb = w.data() + b * D;
+        const double* xb = xi.data() + b * D;
+        const double r = p[j] - pi - grav[b] - dot<D>(gi, xb);
+        const double dr = v[j] - vi - dot<D>(gv, xb);
+        lin_dq[b] =
+            -dlami * dot<D>(gi, wb) - lami * dot<D>(gv, wb) - omega[b] * (dci * r + ci * dr);
+      }
+    } else {
+      const double kap = kap0[i] * lin_kr[i];
+      const double dkap = kap0[i] * lin_dkr[i] * vi;
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        if (broken[b]) {
+          lin_dq[b] = 0.0;
+          continue;
+        }
+        const Index j = fam.neighbors[b];
+        const double phi = p[j] - pi - grav[b];
+        lin_dq[b] = -omega[b] * (dkap * phi + kap * (v[j] - vi)) / len[b];
+      }
+    }
+  }
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (broken[b]) continue;
+      s += (lin_dq[b] - lin_dq[fam.reverse[b]]) * vol[fam.neighbors[b]];
+    }
+    out[i] = lin_diag[i] * v[i] + lin_dt * vol[i] * s;
+  }
+}
+
 template <int D>
 void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::CsrMatrix& a) const {
   const double* vol = pts.volume.data();
@@ -501,35 +611,8 @@ void Flow::Impl::tangent_rows(const double* p, const FlowStep& step, linalg::Csr
     for (Index s = 0; s < na; ++s) slot_of[adj[a0 + s]] = s;
     std::fill(buf, buf + na, 0.0);
     auto at = [&](Index q) -> double& { return buf[slot_of[q]]; };
-    const MaterialConstants& m = mats[mat_of[i]];
     const double vi = vol[i];
-
-    // Storage and volume coupling: V_i (A_n + dt vdot) m'(p), m' = C (1 + p/K_w) + S/K_w.
-    {
-      const double an =
-          m.phi0 + (step.volumetric_strain_n.empty() ? 0.0 : step.volumetric_strain_n[i]);
-      const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
-      double dv = dt * vd;
-      if (opt.paper_storage) {
-        // d/dp [A_n C(p) (p - p_n) + S(p) dv(p)], C = S' + S/K_w.
-        const double cap = dsat[i] + sat[i] / m.kw;
-        const double dcap = d2sat[i] + dsat[i] / m.kw;
-        if (!step.drained_compliance.empty()) {
-          const double cb = step.drained_compliance[i] / step.beta3;
-          dv += cb * (p[i] - step.pressure_reference[i]);
-          at(i) += vi * sat[i] * cb;
-        }
-        at(i) += vi * (an * (dcap * (p[i] - step.pressure_n[i]) + cap) + dsat[i] * dv);
-      } else {
-        const double mp = dsat[i] * (1.0 + p[i] / m.kw) + sat[i] / m.kw;
-        if (!step.drained_compliance.empty()) {
-          const double cb = step.drained_compliance[i] / step.beta3;
-          dv += cb * (p[i] - step.pressure_reference[i]);
-          at(i) += vi * sat[i] * (1.0 + p[i] / m.kw) * cb;
-        }
-        at(i) += vi * (an + dv) * mp;
-      }
-    }
+    at(i) += storage_diagonal(i, p, step);
     const double fac = dt * vi;
     // Own states Qh_b, b = (i -> j).
     if (ok[i]) {
@@ -698,6 +781,35 @@ void Flow::tangent(std::span<const double> p, const FlowStep& step, linalg::CsrM
     m.tangent_rows<2>(p.data(), step, a);
   } else {
     m.tangent_rows<3>(p.data(), step, a);
+  }
+}
+
+void Flow::linearize(std::span<const double> p, const FlowStep& step) const {
+  const Impl& m = *impl_;
+  check_size(p.size(), m.n, "p");
+  m.check_step(step);
+  m.evaluate_any(p);
+  m.lin_p.assign(p.begin(), p.end());
+  m.lin_grad = m.grad;
+  m.lin_kr = m.kr;
+  m.lin_dkr = m.dkr;
+  m.lin_diag.resize(m.n);
+  m.lin_dq.resize(m.nb);
+  m.lin_dt = step.dt;
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index i = 0; i < m.n; ++i) m.lin_diag[i] = m.storage_diagonal(i, p.data(), step);
+  m.linearized = true;
+}
+
+void Flow::tangent_product(std::span<const double> v, std::span<double> out) const {
+  const Impl& m = *impl_;
+  if (!m.linearized) throw InputError("", "flow: tangent_product before linearize");
+  check_size(v.size(), m.n, "v");
+  check_size(out.size(), m.n, "product");
+  if (m.dim == 2) {
+    m.product<2>(v.data(), out.data());
+  } else {
+    m.product<3>(v.data(), out.data());
   }
 }
 

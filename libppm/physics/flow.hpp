@@ -217,6 +217,15 @@ class Flow {
   /// have tangent_pattern(). Not symmetric in general (use a general solver).
   void tangent(std::span<const double> p, const FlowStep& step, linalg::CsrMatrix& a) const;
 
+  /// The tangent's product without assembling it (the tangent-linear of residual()):
+  /// linearize() keeps the state at (p, step) -- a copy, so residual calls in between do
+  /// not disturb it -- and tangent_product() then gives out = (dR/dp) v (length N each) in
+  /// one delta pass and a gather, about one residual's cost instead of the 2 delta
+  /// assembly. The same numbers as tangent()'s matrix times v, to round-off. The step's
+  /// spans must stay valid until the last product.
+  void linearize(std::span<const double> p, const FlowStep& step) const;
+  void tangent_product(std::span<const double> v, std::span<double> out) const;
+
   /// Divergence term D_i = sum_j rho (Qh_ij - Qh_ji) V_j [1/s] at p (equals div q for a
   /// linear flux field at deep-interior points).
   void divergence(std::span<const double> p, std::span<double> out) const;

@@ -166,6 +166,13 @@ struct FractureFlow::Impl {
   mutable Index pattern_builds = 0;
   mutable linalg::CsrMatrix pattern;
   mutable linalg::CsrMatrix bulk_tan;
+  /// linearize(): the fracture rows of the pattern alone (the bulk rows empty, so row
+  /// n + f sits where fracture_rows() writes it), their values at the state, and the
+  /// leak-off slopes dt dL/dp, dt dL/dp_f per unknown.
+  mutable linalg::CsrMatrix frac_rows;
+  mutable Index frac_rows_for = -1;
+  mutable std::vector<double> lin_dw, lin_df;
+  mutable Index lin_unknowns = -1;
   mutable std::vector<Index> fadj_off, fadj;  ///< fracture 2 delta stencil (unknowns)
   mutable std::vector<std::vector<Index>> slot;
   mutable std::vector<std::vector<double>> rowbuf;
@@ -1042,6 +1049,65 @@ void FractureFlow::tangent(const Flow& bulk, std::span<const double> x, const Fl
     a.val[a.row_ptr[n + f]] = -dt * dw;
     const Index df_pos = a.find(n + f, n + f);
     a.val[df_pos] -= dt * df;
+  }
+}
+
+void FractureFlow::linearize(const Flow& bulk, std::span<const double> x, const FlowStep& step,
+                             const FractureStep& fstep) const {
+  const Impl& m = *impl_;
+  m.check(bulk, x, fstep);
+  m.build_pattern(bulk);
+  const Index n = m.n, p = m.pf();
+  bulk.linearize(x.subspan(0, n), step);
+  m.lin_unknowns = n + p;
+  m.lin_dw.assign(p, 0.0);
+  m.lin_df.assign(p, 0.0);
+  if (p == 0) return;
+  if (m.frac_rows_for != m.pattern_builds) {
+    linalg::CsrMatrix& fr = m.frac_rows;
+    fr.rows = n + p;
+    fr.row_ptr.assign(n + p + 1, 0);
+    const Index start = m.pattern.row_ptr[n];
+    for (Index f = 0; f <= p; ++f) fr.row_ptr[n + f] = m.pattern.row_ptr[n + f] - start;
+    fr.col.assign(m.pattern.col.begin() + start, m.pattern.col.end());
+    fr.val.assign(fr.col.size(), 0.0);
+    m.frac_rows_for = m.pattern_builds;
+  }
+  linalg::CsrMatrix& fr = m.frac_rows;
+  const double* pfv = x.data() + n;
+  m.evaluate_any(x.subspan(n, p));
+  if (m.dim == 2) {
+    m.fracture_rows<2>(pfv, step, fr);
+  } else {
+    m.fracture_rows<3>(pfv, step, fr);
+  }
+  const double dt = step.dt;
+  for (Index f = 0; f < p; ++f) {
+    double l, dw, df;
+    m.leak(f, x[m.fpts[f]], pfv[f], l, dw, df);
+    m.lin_dw[f] = dt * dw;
+    m.lin_df[f] = dt * df;
+    fr.val[fr.row_ptr[n + f]] = -dt * dw;
+    fr.val[fr.find(n + f, n + f)] -= dt * df;
+  }
+}
+
+void FractureFlow::tangent_product(const Flow& bulk, std::span<const double> v,
+                                   std::span<double> out) const {
+  const Impl& m = *impl_;
+  const Index n = m.n, p = m.pf();
+  if (m.lin_unknowns != n + p) fail("tangent_product before linearize (or the set changed)");
+  if (static_cast<Index>(v.size()) != n + p || out.size() != v.size()) {
+    fail("tangent_product needs N + P_f values");
+  }
+  bulk.tangent_product(v.subspan(0, n), out.subspan(0, n));
+  const linalg::CsrMatrix& fr = m.frac_rows;
+  for (Index f = 0; f < p; ++f) {
+    const Index i = m.fpts[f];
+    out[i] += m.lin_dw[f] * v[i] + m.lin_df[f] * v[n + f];
+    double s = 0.0;
+    for (Index k = fr.row_ptr[n + f]; k < fr.row_ptr[n + f + 1]; ++k) s += fr.val[k] * v[fr.col[k]];
+    out[n + f] = s;
   }
 }
 

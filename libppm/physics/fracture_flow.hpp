@@ -253,6 +253,15 @@ class FractureFlow {
   void tangent(const Flow& bulk, std::span<const double> x, const FlowStep& step,
                const FractureStep& fstep, linalg::CsrMatrix& a) const;
 
+  /// The tangent's product without assembling the bulk rows (Flow::linearize and
+  /// Flow::tangent_product; the fracture rows, P_f of them, are assembled): linearize()
+  /// keeps the state at x, tangent_product() gives out = (d residual / d x) v (length
+  /// N + P_f each), the numbers of tangent()'s matrix times v to round-off. The step's
+  /// spans must stay valid until the last product.
+  void linearize(const Flow& bulk, std::span<const double> x, const FlowStep& step,
+                 const FractureStep& fstep) const;
+  void tangent_product(const Flow& bulk, std::span<const double> v, std::span<double> out) const;
+
   /// Parts of the fracture rows at p_f (length P_f each, m^3/s per point, i.e. without
   /// dt): V_i sum_j Gamma (Qh_f,ij - Qh_f,ji) V_j, and the leak-off L_i at [p; p_f].
   void fracture_divergence(std::span<const double> p_f, std::span<double> out) const;

@@ -169,6 +169,20 @@ class FlowSystem final : public solver::NonlinearSystem {
   const linalg::CsrMatrix& pattern() const override {
     return ff_ ? ff_->tangent_pattern(flow_) : pattern_;
   }
+  /// GMRES on a kept factorization multiplies by the exact tangent without assembling it.
+  bool has_jacobian_product() const override { return true; }
+  void linearize(std::span<const double> p) override {
+    if (ff_)
+      ff_->linearize(flow_, p, step_, fstep_);
+    else
+      flow_.linearize(p, step_);
+  }
+  void jacobian_product(std::span<const double> v, std::span<double> out) override {
+    if (ff_)
+      ff_->tangent_product(flow_, v, out);
+    else
+      flow_.tangent_product(v, out);
+  }
   std::uint64_t jacobian_version() const override { return version_; }
   /// With fracture flow the tangent moves with the apertures of every step: refactorize.
   bool jacobian_depends_on_x() const override { return depends_on_x_ || ff_ != nullptr; }
@@ -612,8 +626,10 @@ struct Simulation::Impl {
     no.line_search = s.solver.line_search;
     no.reuse = reuse_of(s.solver.reuse);
     no.refactorize_after = s.solver.refactorize_after;
-    // The flow tangent (delta stencil, one dof per point) costs a few residuals to
-    // assemble, and the storage terms' differences sit near round-off: assembled.
+    // The flow tangent (2 delta stencil, one dof per point) is assembled to factorize; the
+    // GMRES products on a kept factorization use its exact product (FlowSystem::
+    // jacobian_product), never directional differences, whose storage terms sit near
+    // round-off.
     no.matrix_free = false;
     flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
 

@@ -242,7 +242,9 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       const double eta = std::clamp(0.1 * target / norm, 1e-12, 1e-1);
       // A directional difference is good to ~sqrt(eps) of the product: matrix-free only
       // for forcing terms it can meet with margin.
-      const bool matrix_free = krylov && options_.matrix_free && eta >= 1e-6;
+      // An exact product (the system's tangent-linear) has no such limit.
+      const bool exact_product = krylov && !current && system.has_jacobian_product();
+      const bool matrix_free = krylov && (exact_product || (options_.matrix_free && eta >= 1e-6));
       auto assemble = [&] {
         Timed tm(times_.jacobian, times_.jacobians);
         system.jacobian(x, jacobian_);
@@ -254,13 +256,27 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       // linalg::apply_dirichlet leaves the assembled one. h: sqrt(eps) (1 + |x|) / |v|.
       const double diag = system.dirichlet_diagonal();
       double xn = 0.0;  // |x| on the free dofs: fixed during this iteration's solve
-      if (operator_solve || matrix_free) {
+      if (exact_product) {
+        long calls = 0;  // part of the Krylov time, like the products
+        Timed tm(times_.krylov, calls);
+        system.linearize(x);
+        x_fd_.resize(n);
+      } else if (operator_solve || matrix_free) {
         for (Index i = 0; i < n; ++i)
           if (!constrained[i]) xn += x[i] * x[i];
         x_fd_.resize(n);
         r_fd_.resize(n);
       }
       auto jv = [&](std::span<const double> v, std::span<double> out) {
+        if (exact_product) {
+          // Columns of the constrained dofs dropped, their rows the diagonal, as
+          // linalg::apply_dirichlet leaves the assembled matrix.
+          for (Index i = 0; i < n; ++i) x_fd_[i] = constrained[i] ? 0.0 : v[i];
+          system.jacobian_product(x_fd_, out);
+          for (Index i = 0; i < n; ++i)
+            if (constrained[i]) out[i] = diag * v[i];
+          return;
+        }
         double vn = 0.0;
         for (Index i = 0; i < n; ++i)
           if (!constrained[i]) vn += v[i] * v[i];

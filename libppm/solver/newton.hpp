@@ -34,6 +34,15 @@ class NonlinearSystem {
   virtual std::span<const std::uint8_t> constrained() const = 0;
   /// Scale for the diagonal of eliminated rows (keeps the matrix well conditioned).
   virtual double dirichlet_diagonal() const = 0;
+  /// Systems that can multiply by their exact Jacobian without assembling it (the flow
+  /// stage: Flow::tangent_product) say so here. Newton then calls linearize(x) once per
+  /// iteration and jacobian_product(v, out) = J(x) v (all rows; Newton zeroes v's
+  /// constrained entries first and overwrites their rows) for the GMRES products on a kept
+  /// factorization, assembling only to refactorize. Residual calls in between must not
+  /// disturb the linearization.
+  virtual bool has_jacobian_product() const { return false; }
+  virtual void linearize(std::span<const double> /*x*/) {}
+  virtual void jacobian_product(std::span<const double> /*v*/, std::span<double> /*out*/) {}
 };
 
 /// When Newton refactorizes the Jacobian (docs/numerics.md, "Factorization reuse").
@@ -70,7 +79,9 @@ struct NewtonOptions {
   /// krylov: GMRES multiplies by the Jacobian matrix-free (a directional difference of the
   /// residual: one residual per product) instead of assembling it, when the forcing term is
   /// at least 1e-6 (a start near the target: the predictor's); the tangent is assembled
-  /// to refactorize and for tighter solves.
+  /// to refactorize and for tighter solves. A system with an exact product
+  /// (NonlinearSystem::has_jacobian_product) uses that for every GMRES solve instead,
+  /// whatever this says.
   bool matrix_free = true;
   /// krylov: GMRES gives up (and Newton refactorizes at once) after this many.
   int krylov_max_iterations = 60;

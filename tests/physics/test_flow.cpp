@@ -1,10 +1,10 @@
 // Bulk flow operator (paper (3), (12)-(17), (71)-(73), (84), (95)-(99); design §6.1,
 // §6.3, §6.4): exactness of the nonlocal gradient and divergence, pairwise conservation
 // and the water balance, the dissipative stabilization, the flow tangent against central
-// differences, the undrained predictor and Skempton's B against oracles.md, the
-// undrained-coupling tangent of the mechanics, a flow-only diffusion column against the
-// series solution, and flow similarity. Sign convention: pressure positive in
-// compression, tension-positive volumetric strain, sources inflow positive.
+// differences and its unassembled product against the tangent, the undrained predictor and
+// Skempton's B against oracles.md, the undrained-coupling tangent of the mechanics, a flow-only
+// diffusion column against the series solution, and flow similarity. Sign convention: pressure
+// positive in compression, tension-positive volumetric strain, sources inflow positive.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -414,9 +414,39 @@ struct TangentCase {
               // 3 Gardner, 4 two materials (van Genuchten + Gardner)
 };
 
+// Flow::tangent_product against the assembled tangent times v (two random v, a residual at
+// another p between linearize and the products): max |K v - A v| / max sum |A_rc v_c|.
+double flow_product_error(const Flow& flow, const std::vector<double>& p, const FlowStep& step,
+                          const CsrMatrix& a) {
+  const Index n = static_cast<Index>(p.size());
+  flow.linearize(p, step);
+  std::vector<double> other(p), r(n), out(n);
+  for (double& x : other) x *= 0.7;
+  flow.residual(other, step, r);
+  double err = 0.0;
+  for (unsigned seed : {3u, 5u}) {
+    const std::vector<double> v = random_vector(n, -1.0, 1.0, seed);
+    flow.tangent_product(v, out);
+    double scale = 0.0, e = 0.0;
+    for (Index i = 0; i < n; ++i) {
+      double av = 0.0, mag = 0.0;
+      for (Index k = a.row_ptr[i]; k < a.row_ptr[i + 1]; ++k) {
+        av += a.val[k] * v[a.col[k]];
+        mag += std::abs(a.val[k] * v[a.col[k]]);
+      }
+      scale = std::max(scale, mag);
+      e = std::max(e, std::abs(out[i] - av));
+    }
+    err = std::max(err, e / scale);
+  }
+  return err;
+}
+
 double flow_tangent_error(const Flow& flow, std::vector<double> p, const FlowStep& step, double h) {
   CsrMatrix a = flow.tangent_pattern();
   flow.tangent(p, step, a);
+  const double product_error = flow_product_error(flow, p, step, a);
+  EXPECT_LT(product_error, 1e-13) << "tangent_product against the assembled tangent";
   const std::vector<double> kd = dense(a);
   const Index n = static_cast<Index>(p.size());
   std::vector<double> rp(n), rm(n);

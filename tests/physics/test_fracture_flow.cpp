@@ -1,10 +1,10 @@
 // Fracture flow (paper (50)-(62), (85), (94), (100)-(102); design §6.2, §6.3): phi_cr(m)
 // and h_b of a straight lattice crack, fracture-point detection, the coupled bulk +
-// fracture tangent against central differences (leak-off in both directions, gravity,
-// unsaturated, new fracture points), pairwise cancellation and the water balance, the
-// cubic law of a pre-cut crack with a prescribed opening along a lattice axis and at 30
-// degrees, the fracture water force in the mechanics kernel, and no water force at
-// hanging points (unbroken bonds not spanning every direction).
+// fracture tangent against central differences (and its product against the tangent; leak-off in
+// both directions, gravity, unsaturated, new fracture points), pairwise cancellation and the water
+// balance, the cubic law of a pre-cut crack with a prescribed opening along a lattice axis and at
+// 30 degrees, the fracture water force in the mechanics kernel, and no water force at hanging
+// points (unbroken bonds not spanning every direction).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -337,6 +337,29 @@ void check_tangent(int dim) {
   ASSERT_EQ(a.rows, nu);
   ff.tangent(flow, x, step, fstep, a);
   const auto ad = dense(a);
+  {
+    // The unassembled product (bulk rows by Flow::tangent_product) against a v, with a
+    // residual at another x between linearize and the product.
+    ff.linearize(flow, x, step, fstep);
+    std::vector<double> other(x), r(nu), out(nu);
+    for (double& y : other) y *= 0.8;
+    ff.residual(flow, other, step, fstep, r);
+    const auto v = random_vector(nu, -1.0, 1.0, 29);
+    ff.tangent_product(flow, v, out);
+    double e = 0.0, scale = 0.0, frac = 0.0;
+    for (Index i = 0; i < nu; ++i) {
+      double av = 0.0, mag = 0.0;
+      for (Index k = a.row_ptr[i]; k < a.row_ptr[i + 1]; ++k) {
+        av += a.val[k] * v[a.col[k]];
+        mag += std::abs(a.val[k] * v[a.col[k]]);
+      }
+      scale = std::max(scale, mag);
+      e = std::max(e, std::abs(out[i] - av));
+      if (i >= np) frac = std::max(frac, std::abs(av));
+    }
+    EXPECT_GT(frac, 0.0);
+    EXPECT_LT(e / scale, 1e-13) << "tangent_product against the assembled tangent";
+  }
   std::vector<double> rp(nu), rm(nu);
   const double h = 1e-3;
   std::vector<double> fd(nu * nu);

@@ -43,6 +43,16 @@ class Chain final : public NonlinearSystem {
         a.val[p] = a.col[p] == i ? 2 * k_ + 3 * c_ * x[i] * x[i] : -k_;
   }
   const linalg::CsrMatrix& pattern() const override { return pattern_; }
+  // The exact product, when offered: J(x_lin) v.
+  bool has_jacobian_product() const override { return offer_product; }
+  void linearize(std::span<const double> x) override { x_lin.assign(x.begin(), x.end()); }
+  void jacobian_product(std::span<const double> v, std::span<double> out) override {
+    ++products;
+    for (Index i = 0; i < n_; ++i) {
+      const double left = i > 0 ? v[i - 1] : 0.0, right = i + 1 < n_ ? v[i + 1] : 0.0;
+      out[i] = k_ * (2 * v[i] - left - right) + 3 * c_ * x_lin[i] * x_lin[i] * v[i];
+    }
+  }
   std::uint64_t jacobian_version() const override { return version; }
   bool jacobian_depends_on_x() const override { return c_ != 0.0; }
   std::span<const std::uint8_t> constrained() const override { return constrained_; }
@@ -50,6 +60,9 @@ class Chain final : public NonlinearSystem {
 
   std::uint64_t version = 1;
   int residual_calls = 0;
+  bool offer_product = false;
+  int products = 0;
+  std::vector<double> x_lin;
   bool poison_ = false;
   double noise_ = 0.0;
   std::vector<std::uint8_t> constrained_;
@@ -188,6 +201,50 @@ TEST(Newton, KrylovReuseKeepsQuadraticConvergenceWithOneFactorization) {
   ASSERT_TRUE(ref.converged);
   EXPECT_LE(rep.iterations, ref.iterations + 1);
   for (Index i = 0; i < 20; ++i) EXPECT_NEAR(x[i], xr[i], 1e-12 * std::abs(xr[i]) + 1e-14);
+}
+
+// A system with an exact Jacobian product: GMRES on the kept factorization multiplies with
+// it at any forcing term (here rtol 1e-13, far below what differences can meet), so the
+// tangent is assembled once, to factorize; the same iterations and solution as with the
+// assembled products, and Dirichlet dofs keep their values.
+TEST(Newton, ExactJacobianProductReplacesTheAssembledTangent) {
+  auto run = [](bool product, std::vector<double>& x, NewtonReport& rep, long& tangents,
+                int& products) {
+    Chain sys(30, 1.0, 5.0, 0.7);
+    sys.offer_product = product;
+    sys.constrained_[0] = 1;
+    auto lin = linalg::make_linear_solver(cholmod());
+    NewtonOptions o;
+    o.rtol = 1e-13;
+    o.krylov_budget = 1000;
+    o.matrix_free = false;  // no directional differences: the product or the assembly
+    Newton newton(o, *lin);
+    x.assign(30, 0.0);
+    x[0] = 0.25;
+    rep = newton.solve(sys, x);
+    tangents = newton.times().jacobians;
+    products = sys.products;
+  };
+  std::vector<double> xp, xa;
+  NewtonReport rp, ra;
+  long tp = 0, ta = 0;
+  int np = 0, na = 0;
+  run(true, xp, rp, tp, np);
+  run(false, xa, ra, ta, na);
+  ASSERT_TRUE(rp.converged) << rp.failure;
+  ASSERT_TRUE(ra.converged) << ra.failure;
+  EXPECT_EQ(rp.iterations, ra.iterations);
+  EXPECT_EQ(rp.factorizations, ra.factorizations);
+  EXPECT_EQ(rp.krylov_solves, ra.krylov_solves);
+  EXPECT_GT(rp.krylov_solves, 2);
+  EXPECT_EQ(rp.linear_iterations, ra.linear_iterations);
+  EXPECT_EQ(tp, rp.factorizations) << "the product: tangents only to factorize";
+  EXPECT_EQ(ta, ra.iterations) << "assembled: one tangent per iteration";
+  EXPECT_LT(tp, ta);
+  EXPECT_GE(np, rp.linear_iterations - rp.factorizations);
+  EXPECT_EQ(na, 0);
+  EXPECT_EQ(xp[0], 0.25);
+  for (Index i = 0; i < 30; ++i) EXPECT_NEAR(xp[i], xa[i], 1e-12 * std::abs(xa[i]) + 1e-14);
 }
 
 TEST(Newton, KrylovReuseSurvivesAJacobianChangeWithoutRefactorizing) {
