@@ -269,6 +269,11 @@ struct TimeSpec {
 };
 
 enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
+/// The flow stage's linear solves (solver.flow_linear): auto = conductance in 3D, umfpack
+/// in 2D; umfpack = the 2 delta tangent factorized (GMRES on the kept factorization with
+/// the exact product); conductance = GMRES on the exact product preconditioned by the
+/// short-bond conductance matrix (Flow::conductance_matrix, pcg_bond_radius).
+enum class FlowLinearChoice { automatic, umfpack, conductance };
 
 /// solver.preconditioner: of the Krylov solvers (linear: cg / gmres) in distributed runs
 /// (PETSc, docs/parallel.md): auto = GAMG (rigid-body near null space), gamg, hypre
@@ -289,13 +294,15 @@ struct SolverSpec {
   bool line_search = true;
   PredictorChoice predictor = PredictorChoice::quadratic;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
+  FlowLinearChoice flow_linear = FlowLinearChoice::automatic;
   double linear_rtol = 1e-10;
   PreconditionerChoice preconditioner = PreconditionerChoice::automatic;
   FactorizationReuseChoice reuse = FactorizationReuseChoice::krylov;
   int refactorize_after = 20;  ///< krylov reuse: GMRES iterations before refactorizing
   bool matrix_free = true;     ///< krylov reuse: the mechanical GMRES differences the residual
   /// linear: pcg_bond: the preconditioner's bond stiffness keeps the bonds no longer than
-  /// this many lattice spacings (the whole family from delta / d on).
+  /// this many lattice spacings (the whole family from delta / d on); also the bonds of
+  /// flow_linear: conductance.
   double pcg_bond_radius = 1.75;
   int coupling_max_iterations = 50;  ///< fixed_stress split: passes per step
   double coupling_rtol = 1e-6;       ///< max |p_k+1 - p_k| / max(|p|, p_scale)

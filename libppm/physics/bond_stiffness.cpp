@@ -12,8 +12,13 @@ namespace ppm::physics {
 
 linalg::CsrMatrix bond_stiffness_pattern(const discretization::Points& points,
                                          const discretization::Family& family) {
+  if (family.num_points() != points.size())
+    throw NumericalError("bond_stiffness: family and points differ in size");
+  return family_pattern(family, points.dim);
+}
+
+linalg::CsrMatrix family_pattern(const discretization::Family& family, int block) {
   const Index n = family.num_points();
-  if (n != points.size()) throw NumericalError("bond_stiffness: family and points differ in size");
   std::vector<Index> offsets(static_cast<std::size_t>(n) + 1, 0), adj;
   adj.reserve(static_cast<std::size_t>(family.num_bonds() + n));
   for (Index i = 0; i < n; ++i) {
@@ -24,7 +29,7 @@ linalg::CsrMatrix bond_stiffness_pattern(const discretization::Points& points,
     adj.erase(std::unique(adj.begin() + static_cast<std::ptrdiff_t>(first), adj.end()), adj.end());
     offsets[i + 1] = static_cast<Index>(adj.size());
   }
-  return linalg::block_pattern(offsets, adj, points.dim);
+  return linalg::block_pattern(offsets, adj, block);
 }
 
 void bond_stiffness(const discretization::Points& points, const discretization::Family& family,

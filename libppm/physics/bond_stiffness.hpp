@@ -23,6 +23,10 @@ namespace ppm::physics {
 linalg::CsrMatrix bond_stiffness_pattern(const discretization::Points& points,
                                          const discretization::Family& family);
 
+/// The same one-hop pattern with blocks of `block` dofs per point (1: the flow's
+/// conductance preconditioner, Flow::conductance_matrix).
+linalg::CsrMatrix family_pattern(const discretization::Family& family, int block);
+
 /// Fills `k` (which must have bond_stiffness_pattern()) with the stiffness above.
 /// `broken[b]` = 1 drops bond b (both directions must agree); empty means no bond is
 /// broken. `micromodulus[i]` is c of point i's material [Pa/m^(dim+1)]

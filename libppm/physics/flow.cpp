@@ -24,6 +24,7 @@
 #endif
 
 #include "core/error.hpp"
+#include "physics/bond_stiffness.hpp"
 
 namespace ppm::physics {
 
@@ -810,6 +811,59 @@ void Flow::tangent_product(std::span<const double> v, std::span<double> out) con
     m.product<2>(v.data(), out.data());
   } else {
     m.product<3>(v.data(), out.data());
+  }
+}
+
+linalg::CsrMatrix Flow::conductance_pattern(const discretization::Family& sub) const {
+  if (sub.num_points() != impl_->n) throw InputError("", "flow: sub-family of another size");
+  return family_pattern(sub, 1);
+}
+
+void Flow::conductance_matrix(const discretization::Family& sub, std::span<const Index> parent,
+                              linalg::CsrMatrix& a) const {
+  const Impl& m = *impl_;
+  if (!m.linearized) throw InputError("", "flow: conductance_matrix before linearize");
+  if (sub.num_points() != m.n || static_cast<Index>(parent.size()) != sub.num_bonds() ||
+      a.rows != m.n) {
+    throw InputError("",
+                     "flow: conductance_matrix needs a sub-family, its parents and its pattern");
+  }
+  const double* vol = m.pts.volume.data();
+  std::vector<double> kappa(m.n, 0.0);
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index i = 0; i < m.n; ++i) {
+    double s = 0.0;
+    for (Index k = sub.begin(i); k < sub.end(i); ++k) s += m.len[parent[k]] * vol[sub.neighbors[k]];
+    if (s > 0.0) kappa[i] = m.dim * m.mats[m.mat_of[i]].mobility * m.lin_kr[i] / s;
+  }
+  std::atomic<Index> missing{-1};
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+  for (Index i = 0; i < m.n; ++i) {
+    for (Index q = a.row_ptr[i]; q < a.row_ptr[i + 1]; ++q) a.val[q] = 0.0;
+    const Index di = a.find(i, i);
+    if (di < 0) {
+      store_min(missing, i);
+      continue;
+    }
+    double diag = m.lin_diag[i];
+    for (Index k = sub.begin(i); k < sub.end(i); ++k) {
+      const Index b = parent[k];
+      if (m.broken[b]) continue;
+      const Index j = sub.neighbors[k];
+      const double c = m.lin_dt * vol[i] * vol[j] * (kappa[i] + kappa[j]) / m.len[b];
+      const Index q = a.find(i, j);
+      if (q < 0) {
+        store_min(missing, i);
+        break;
+      }
+      a.val[q] -= c;
+      diag += c;
+    }
+    a.val[di] += diag;
+  }
+  if (missing.load() >= 0) {
+    throw InputError("", "flow: conductance matrix pattern lacks row " +
+                             std::to_string(missing.load()) + "'s entries");
   }
 }
 

@@ -226,6 +226,21 @@ class Flow {
   void linearize(std::span<const double> p, const FlowStep& step) const;
   void tangent_product(std::span<const double> v, std::span<double> out) const;
 
+  /// The short-bond conductance matrix that preconditions the flow stage's GMRES where the
+  /// 2 delta tangent is too dense to factorize (3D; docs/numerics.md, "Flow
+  /// preconditioner"), at the linearize() state. `sub` is a sub-family of the bonds within
+  /// a short radius (discretization::sub_family, `parent` its bonds' indices in the
+  /// family; a sub bond carries flow when its parent is unbroken):
+  ///   M_ii = storage diagonal_i + sum_k c_k,  M_ij = -c_k,
+  ///   c_k = dt V_i V_j (kappa_i + kappa_j) / |xi_k|,  kappa_i = dim lambda_i /
+  ///   sum_(k of i) |xi_k| V_j  (lambda = k k_r / mu),
+  /// a bond-based Laplacian calibrated on the lattice to reproduce div(lambda grad p) for
+  /// quadratic p at interior points, as the tangent does. Symmetric; positive definite with
+  /// storage. conductance_pattern(sub): sub's one-hop pattern, diagonal included.
+  linalg::CsrMatrix conductance_pattern(const discretization::Family& sub) const;
+  void conductance_matrix(const discretization::Family& sub, std::span<const Index> parent,
+                          linalg::CsrMatrix& a) const;
+
   /// Divergence term D_i = sum_j rho (Qh_ij - Qh_ji) V_j [1/s] at p (equals div q for a
   /// linear flux field at deep-interior points).
   void divergence(std::span<const double> p, std::span<double> out) const;

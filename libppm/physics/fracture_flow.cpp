@@ -173,6 +173,9 @@ struct FractureFlow::Impl {
   mutable Index frac_rows_for = -1;
   mutable std::vector<double> lin_dw, lin_df;
   mutable Index lin_unknowns = -1;
+  /// coupled_pattern(): over another bulk block, for the pattern build and block size.
+  mutable linalg::CsrMatrix over_pattern;
+  mutable Index over_for = -1, over_nnz = -1;
   mutable std::vector<Index> fadj_off, fadj;  ///< fracture 2 delta stencil (unknowns)
   mutable std::vector<std::vector<Index>> slot;
   mutable std::vector<std::vector<double>> rowbuf;
@@ -237,6 +240,10 @@ struct FractureFlow::Impl {
   void build_pattern(const Flow& bulk) const;
   template <int D>
   void fracture_rows(const double* pfv, const FlowStep& step, linalg::CsrMatrix& a) const;
+  /// The fracture rows (frac_rows) and leak-off slopes (lin_dw, lin_df) at x.
+  void fracture_block(std::span<const double> x, const FlowStep& step) const;
+  /// `a` (the coupled pattern over bulk_block's) = bulk_block + leak-off + fracture rows.
+  void couple_into(const linalg::CsrMatrix& bulk_block, linalg::CsrMatrix& a) const;
   void check(const Flow& bulk, std::span<const double> x, const FractureStep& fs) const;
 };
 
@@ -704,6 +711,58 @@ void FractureFlow::Impl::fracture_rows(const double* pfv, const FlowStep& step,
   }
 }
 
+void FractureFlow::Impl::fracture_block(std::span<const double> x, const FlowStep& step) const {
+  const Index p = pf();
+  lin_dw.assign(p, 0.0);
+  lin_df.assign(p, 0.0);
+  if (p == 0) return;
+  if (frac_rows_for != pattern_builds) {
+    // The pattern's fracture rows alone: the bulk rows empty, so row n + f sits where
+    // fracture_rows() writes it.
+    frac_rows.rows = n + p;
+    frac_rows.row_ptr.assign(n + p + 1, 0);
+    const Index start = pattern.row_ptr[n];
+    for (Index f = 0; f <= p; ++f) frac_rows.row_ptr[n + f] = pattern.row_ptr[n + f] - start;
+    frac_rows.col.assign(pattern.col.begin() + start, pattern.col.end());
+    frac_rows.val.assign(frac_rows.col.size(), 0.0);
+    frac_rows_for = pattern_builds;
+  }
+  const double* pfv = x.data() + n;
+  evaluate_any(x.subspan(n, p));
+  if (dim == 2) {
+    fracture_rows<2>(pfv, step, frac_rows);
+  } else {
+    fracture_rows<3>(pfv, step, frac_rows);
+  }
+  const double dt = step.dt;
+  for (Index f = 0; f < p; ++f) {
+    double l, dw, df;
+    leak(f, x[fpts[f]], pfv[f], l, dw, df);
+    lin_dw[f] = dt * dw;
+    lin_df[f] = dt * df;
+    frac_rows.val[frac_rows.row_ptr[n + f]] = -dt * dw;
+    frac_rows.val[frac_rows.find(n + f, n + f)] -= dt * df;
+  }
+}
+
+void FractureFlow::Impl::couple_into(const linalg::CsrMatrix& bulk_block,
+                                     linalg::CsrMatrix& a) const {
+  const Index p = pf();
+  for (Index i = 0; i < n; ++i) {
+    const Index len = bulk_block.row_ptr[i + 1] - bulk_block.row_ptr[i];
+    std::copy_n(bulk_block.val.data() + bulk_block.row_ptr[i], len, a.val.data() + a.row_ptr[i]);
+    if (fidx[i] >= 0) a.val[a.row_ptr[i] + len] = 0.0;
+  }
+  if (p == 0) return;
+  std::copy(frac_rows.val.begin(), frac_rows.val.end(), a.val.begin() + a.row_ptr[n]);
+  for (Index f = 0; f < p; ++f) {
+    const Index i = fpts[f];
+    const Index len = bulk_block.row_ptr[i + 1] - bulk_block.row_ptr[i];
+    a.val[a.find(i, i)] += lin_dw[f];
+    a.val[a.row_ptr[i] + len] += lin_df[f];
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 
 FractureFlow::FractureFlow(const discretization::Points& points,
@@ -1022,34 +1081,10 @@ void FractureFlow::tangent(const Flow& bulk, std::span<const double> x, const Fl
       static_cast<Index>(a.val.size()) != m.pattern.nnz()) {
     fail("tangent matrix does not have tangent_pattern()");
   }
-  const Index n = m.n, p = m.pf();
-  bulk.tangent(x.subspan(0, n), step, m.bulk_tan);
-  for (Index i = 0; i < n; ++i) {
-    const Index len = m.bulk_tan.row_ptr[i + 1] - m.bulk_tan.row_ptr[i];
-    std::copy_n(m.bulk_tan.val.data() + m.bulk_tan.row_ptr[i], len, a.val.data() + a.row_ptr[i]);
-    if (m.fidx[i] >= 0) a.val[a.row_ptr[i] + len] = 0.0;
-  }
-  if (p == 0) return;
-  const double* pfv = x.data() + n;
-  m.evaluate_any(x.subspan(n, p));
-  if (m.dim == 2) {
-    m.fracture_rows<2>(pfv, step, a);
-  } else {
-    m.fracture_rows<3>(pfv, step, a);
-  }
-  const double dt = step.dt;
-  for (Index f = 0; f < p; ++f) {
-    const Index i = m.fpts[f];
-    double l, dw, df;
-    m.leak(f, x[i], pfv[f], l, dw, df);
-    const Index rb = m.bulk_tan.row_ptr[i + 1] - m.bulk_tan.row_ptr[i];
-    const Index di = a.find(i, i);
-    a.val[di] += dt * dw;
-    a.val[a.row_ptr[i] + rb] += dt * df;
-    a.val[a.row_ptr[n + f]] = -dt * dw;
-    const Index df_pos = a.find(n + f, n + f);
-    a.val[df_pos] -= dt * df;
-  }
+  bulk.tangent(x.subspan(0, m.n), step, m.bulk_tan);
+  m.fracture_block(x, step);
+  m.couple_into(m.bulk_tan, a);
+  m.lin_unknowns = -1;  // the fracture block is now x's: a linearization ends here
 }
 
 void FractureFlow::linearize(const Flow& bulk, std::span<const double> x, const FlowStep& step,
@@ -1059,37 +1094,8 @@ void FractureFlow::linearize(const Flow& bulk, std::span<const double> x, const 
   m.build_pattern(bulk);
   const Index n = m.n, p = m.pf();
   bulk.linearize(x.subspan(0, n), step);
+  m.fracture_block(x, step);
   m.lin_unknowns = n + p;
-  m.lin_dw.assign(p, 0.0);
-  m.lin_df.assign(p, 0.0);
-  if (p == 0) return;
-  if (m.frac_rows_for != m.pattern_builds) {
-    linalg::CsrMatrix& fr = m.frac_rows;
-    fr.rows = n + p;
-    fr.row_ptr.assign(n + p + 1, 0);
-    const Index start = m.pattern.row_ptr[n];
-    for (Index f = 0; f <= p; ++f) fr.row_ptr[n + f] = m.pattern.row_ptr[n + f] - start;
-    fr.col.assign(m.pattern.col.begin() + start, m.pattern.col.end());
-    fr.val.assign(fr.col.size(), 0.0);
-    m.frac_rows_for = m.pattern_builds;
-  }
-  linalg::CsrMatrix& fr = m.frac_rows;
-  const double* pfv = x.data() + n;
-  m.evaluate_any(x.subspan(n, p));
-  if (m.dim == 2) {
-    m.fracture_rows<2>(pfv, step, fr);
-  } else {
-    m.fracture_rows<3>(pfv, step, fr);
-  }
-  const double dt = step.dt;
-  for (Index f = 0; f < p; ++f) {
-    double l, dw, df;
-    m.leak(f, x[m.fpts[f]], pfv[f], l, dw, df);
-    m.lin_dw[f] = dt * dw;
-    m.lin_df[f] = dt * df;
-    fr.val[fr.row_ptr[n + f]] = -dt * dw;
-    fr.val[fr.find(n + f, n + f)] -= dt * df;
-  }
 }
 
 void FractureFlow::tangent_product(const Flow& bulk, std::span<const double> v,
@@ -1109,6 +1115,50 @@ void FractureFlow::tangent_product(const Flow& bulk, std::span<const double> v,
     for (Index k = fr.row_ptr[n + f]; k < fr.row_ptr[n + f + 1]; ++k) s += fr.val[k] * v[fr.col[k]];
     out[n + f] = s;
   }
+}
+
+const linalg::CsrMatrix& FractureFlow::coupled_pattern(const Flow& bulk,
+                                                       const linalg::CsrMatrix& bulk_block) const {
+  const Impl& m = *impl_;
+  m.build_pattern(bulk);
+  const Index n = m.n, p = m.pf();
+  if (bulk_block.rows != n) fail("coupled_pattern needs an N x N bulk block");
+  if (m.over_for == m.pattern_builds && m.over_nnz == bulk_block.nnz()) return m.over_pattern;
+  linalg::CsrMatrix a;
+  a.rows = n + p;
+  a.row_ptr.assign(n + p + 1, 0);
+  for (Index i = 0; i < n; ++i) {
+    a.row_ptr[i + 1] = a.row_ptr[i] + (bulk_block.row_ptr[i + 1] - bulk_block.row_ptr[i]) +
+                       (m.fidx[i] >= 0 ? 1 : 0);
+  }
+  const Index start = m.pattern.row_ptr[n];
+  for (Index f = 0; f < p; ++f) {
+    a.row_ptr[n + f + 1] =
+        a.row_ptr[n + f] + (m.pattern.row_ptr[n + f + 1] - m.pattern.row_ptr[n + f]);
+  }
+  a.col.resize(a.row_ptr[n + p]);
+  for (Index i = 0; i < n; ++i) {
+    Index pos = a.row_ptr[i];
+    for (Index k = bulk_block.row_ptr[i]; k < bulk_block.row_ptr[i + 1]; ++k)
+      a.col[pos++] = bulk_block.col[k];
+    if (m.fidx[i] >= 0) a.col[pos++] = n + m.fidx[i];
+  }
+  std::copy(m.pattern.col.begin() + start, m.pattern.col.end(), a.col.begin() + a.row_ptr[n]);
+  a.val.assign(a.col.size(), 0.0);
+  m.over_pattern = std::move(a);
+  m.over_for = m.pattern_builds;
+  m.over_nnz = bulk_block.nnz();
+  return m.over_pattern;
+}
+
+void FractureFlow::couple(const linalg::CsrMatrix& bulk_block, linalg::CsrMatrix& a) const {
+  const Impl& m = *impl_;
+  const Index n = m.n, p = m.pf();
+  if (m.lin_unknowns != n + p) fail("couple before linearize (or the set changed)");
+  if (a.rows != n + p || a.nnz() != m.over_pattern.nnz() || bulk_block.rows != n) {
+    fail("couple needs a matrix with coupled_pattern(bulk, bulk_block)");
+  }
+  m.couple_into(bulk_block, a);
 }
 
 void FractureFlow::fracture_divergence(std::span<const double> p_f, std::span<double> out) const {

@@ -257,10 +257,20 @@ class FractureFlow {
   /// Flow::tangent_product; the fracture rows, P_f of them, are assembled): linearize()
   /// keeps the state at x, tangent_product() gives out = (d residual / d x) v (length
   /// N + P_f each), the numbers of tangent()'s matrix times v to round-off. The step's
-  /// spans must stay valid until the last product.
+  /// spans must stay valid until the last product; a tangent() call ends the
+  /// linearization (linearize again).
   void linearize(const Flow& bulk, std::span<const double> x, const FlowStep& step,
                  const FractureStep& fstep) const;
   void tangent_product(const Flow& bulk, std::span<const double> v, std::span<double> out) const;
+
+  /// The coupled matrix over another bulk block (the flow preconditioner's conductance
+  /// matrix, Flow::conductance_matrix): coupled_pattern() is tangent_pattern() with the
+  /// bulk rows of `bulk_block`'s pattern (N x N, diagonal included); couple() fills `a`
+  /// (which has that pattern) with bulk_block's values plus the leak-off terms in the bulk
+  /// rows and the exact fracture rows, all at the last linearize() state.
+  const linalg::CsrMatrix& coupled_pattern(const Flow& bulk,
+                                           const linalg::CsrMatrix& bulk_block) const;
+  void couple(const linalg::CsrMatrix& bulk_block, linalg::CsrMatrix& a) const;
 
   /// Parts of the fracture rows at p_f (length P_f each, m^3/s per point, i.e. without
   /// dt): V_i sum_j Gamma (Qh_f,ij - Qh_f,ji) V_j, and the leak-off L_i at [p; p_f].

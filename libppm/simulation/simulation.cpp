@@ -150,7 +150,6 @@ class MechanicalSystem final : public solver::NonlinearSystem {
 class FlowSystem final : public solver::NonlinearSystem {
  public:
   FlowSystem(physics::Flow& flow, bool depends_on_x) : flow_(flow), depends_on_x_(depends_on_x) {
-    pattern_ = flow.tangent_pattern();
     constrained_.assign(flow.num_dofs(), 0);
   }
   Index size() const override { return ff_ ? ff_->num_unknowns() : flow_.num_dofs(); }
@@ -161,14 +160,37 @@ class FlowSystem final : public solver::NonlinearSystem {
       flow_.residual(p, step_, r);
   }
   void jacobian(std::span<const double> p, linalg::CsrMatrix& a) override {
-    if (ff_)
+    if (sub_) {
+      // The conductance preconditioner: the short-bond matrix at p (approximate).
+      linearize(p);
+      if (ff_) {
+        flow_.conductance_matrix(*sub_, *sub_parent_, block_);
+        ff_->couple(block_, a);
+      } else {
+        flow_.conductance_matrix(*sub_, *sub_parent_, a);
+      }
+    } else if (ff_) {
       ff_->tangent(flow_, p, step_, fstep_, a);
-    else
+    } else {
       flow_.tangent(p, step_, a);
+    }
   }
   const linalg::CsrMatrix& pattern() const override {
-    return ff_ ? ff_->tangent_pattern(flow_) : pattern_;
+    if (sub_) return ff_ ? ff_->coupled_pattern(flow_, block_) : block_;
+    if (ff_) return ff_->tangent_pattern(flow_);
+    if (pattern_.rows == 0) pattern_ = flow_.tangent_pattern();  // 2 delta: built on first use
+    return pattern_;
   }
+  /// Factorize the short-bond conductance matrix on `sub` (bond k of it is bond parent[k]
+  /// of the family; both must outlive the system) instead of the 2 delta tangent: an
+  /// approximate Jacobian, so every solve is GMRES on the exact product.
+  void set_conductance_preconditioner(const discretization::Family& sub,
+                                      const std::vector<Index>& parent) {
+    sub_ = &sub;
+    sub_parent_ = &parent;
+    block_ = flow_.conductance_pattern(sub);
+  }
+  bool jacobian_is_approximate() const override { return sub_ != nullptr; }
   /// GMRES on a kept factorization multiplies by the exact tangent without assembling it.
   bool has_jacobian_product() const override { return true; }
   void linearize(std::span<const double> p) override {
@@ -203,8 +225,11 @@ class FlowSystem final : public solver::NonlinearSystem {
   physics::Flow& flow_;
   physics::FractureFlow* ff_ = nullptr;
   physics::FractureStep fstep_{};
+  const discretization::Family* sub_ = nullptr;  // conductance preconditioner's bonds
+  const std::vector<Index>* sub_parent_ = nullptr;
+  linalg::CsrMatrix block_;  // its pattern / values (the bulk block with fracture flow)
   bool depends_on_x_;
-  linalg::CsrMatrix pattern_;
+  mutable linalg::CsrMatrix pattern_;
   std::vector<std::uint8_t> constrained_;
   physics::FlowStep step_{};
   std::uint64_t version_ = 1;
@@ -292,6 +317,9 @@ struct Simulation::Impl {
   bool fluid = false;
   std::unique_ptr<physics::Flow> flow;
   std::unique_ptr<FlowSystem> flow_system;
+  // solver.flow_linear: conductance: the short bonds of the flow preconditioner.
+  discretization::Family flow_sub;
+  std::vector<Index> flow_sub_parent;
   std::unique_ptr<linalg::LinearSolver> flow_linear;
   std::unique_ptr<solver::Newton> flow_newton;
   std::vector<double> p, pdot, eps_v, vdot;  // state at t_n
@@ -616,6 +644,20 @@ struct Simulation::Impl {
     flow = std::make_unique<physics::Flow>(m.points, m.family, mats, m.points.region, opt);
     flow->update_bonds(broken);
     flow_system = std::make_unique<FlowSystem>(*flow, nonlinear);
+    // solver.flow_linear: in 3D the 2 delta flow tangent (~900 entries a row at m = 3) is
+    // too dense to factorize often; the short-bond conductance matrix preconditions GMRES
+    // on the exact product instead (docs/numerics.md, "Flow preconditioner").
+    const bool conductance = s.solver.flow_linear == io::FlowLinearChoice::conductance ||
+                             (s.solver.flow_linear == io::FlowLinearChoice::automatic && dim == 3);
+    if (conductance) {
+      discretization::FamilyOptions fo3;
+      fo3.horizon_ratio = m.horizon / m.points.spacing;
+      fo3.periodic = m.periodic;
+      fo3.period = m.period;
+      const double radius = std::min(s.solver.pcg_bond_radius * m.points.spacing, m.horizon);
+      flow_sub = discretization::sub_family(m.points, m.family, fo3, radius, flow_sub_parent);
+      flow_system->set_conductance_preconditioner(flow_sub, flow_sub_parent);
+    }
     linalg::LinearSolverOptions lo;
     lo.kind = linalg::LinearSolverKind::umfpack;
     lo.threads = threads;
@@ -631,6 +673,7 @@ struct Simulation::Impl {
     // jacobian_product), never directional differences, whose storage terms sit near
     // round-off.
     no.matrix_free = false;
+    if (conductance) no.krylov_max_iterations = 200;  // the first solve on a fresh one
     flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
 
     const Index n = n_points;
@@ -667,15 +710,23 @@ struct Simulation::Impl {
     for (const auto& pc : pressure_bc) p[pc.dof] = (*pc.value)(0.0, pc.x, pc.y, pc.z);
     flow_cons_bulk = cons;
     {
-      // Eliminated rows get the mean diagonal of the flow tangent.
-      linalg::CsrMatrix k = flow->tangent_pattern();
+      // Eliminated rows get the mean diagonal of the flow tangent (of the conductance
+      // matrix when that preconditions: never the 2 delta assembly in 3D).
       physics::FlowStep fs;
       fs.dt = s.time.step;
       fs.pressure_n = p;
       fs.volumetric_strain_n = eps_v;
       fs.volumetric_rate = vdot;
       fs.source = source;
-      flow->tangent(p, fs, k);
+      linalg::CsrMatrix k;
+      if (conductance) {
+        k = flow->conductance_pattern(flow_sub);
+        flow->linearize(p, fs);
+        flow->conductance_matrix(flow_sub, flow_sub_parent, k);
+      } else {
+        k = flow->tangent_pattern();
+        flow->tangent(p, fs, k);
+      }
       double sd = 0.0;
       for (Index i = 0; i < k.rows; ++i) sd += std::abs(k.val[k.find(i, i)]);
       flow_system->set_diagonal(k.rows > 0 && sd > 0 ? sd / static_cast<double>(k.rows) : 1.0);

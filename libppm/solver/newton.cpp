@@ -220,7 +220,8 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
     // Which solve: (1) the kept factorization is the exact Jacobian -> direct solve;
     // (2) krylov reuse -> assemble, GMRES preconditioned by the kept factorization;
     // (3) otherwise, or when GMRES fails -> assemble, refactorize, direct solve.
-    const bool depends = system.jacobian_depends_on_x();
+    const bool approximate = system.jacobian_is_approximate() && system.has_jacobian_product();
+    const bool depends = system.jacobian_depends_on_x() || approximate;
     const bool forced =
         options_.refactorize_every > 0 && since_factorization >= options_.refactorize_every;
     const bool current = have_factorization_ && factorization_exact_ && !depends &&
@@ -267,14 +268,17 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
         x_fd_.resize(n);
         r_fd_.resize(n);
       }
+      // The exact product: columns of the constrained dofs dropped, their rows the
+      // diagonal, as linalg::apply_dirichlet leaves the assembled matrix.
+      auto jv_exact = [&](std::span<const double> v, std::span<double> out) {
+        for (Index i = 0; i < n; ++i) x_fd_[i] = constrained[i] ? 0.0 : v[i];
+        system.jacobian_product(x_fd_, out);
+        for (Index i = 0; i < n; ++i)
+          if (constrained[i]) out[i] = diag * v[i];
+      };
       auto jv = [&](std::span<const double> v, std::span<double> out) {
         if (exact_product) {
-          // Columns of the constrained dofs dropped, their rows the diagonal, as
-          // linalg::apply_dirichlet leaves the assembled matrix.
-          for (Index i = 0; i < n; ++i) x_fd_[i] = constrained[i] ? 0.0 : v[i];
-          system.jacobian_product(x_fd_, out);
-          for (Index i = 0; i < n; ++i)
-            if (constrained[i]) out[i] = diag * v[i];
+          jv_exact(v, out);
           return;
         }
         double vn = 0.0;
@@ -343,7 +347,7 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
           solved = true;
           ++report.krylov_solves;
           // Refactorize next time if another solve like this one would overrun the budget.
-          if (kr.iterations > options_.refactorize_after ||
+          if ((!approximate && kr.iterations > options_.refactorize_after) ||
               krylov_excess_ + excess > krylov_budget())
             refactor_next_ = true;
         }
@@ -374,9 +378,29 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
         factorized_version_ = system.jacobian_version();
         since_factorization = 0;
         ++report.factorizations;
-        Timed ts(times_.solve, times_.solves);
-        linear_.solve(r_trial_, dx_);
-        report.linear_iterations += linear_.stats().iterations;
+        if (approximate) {
+          // The factorization preconditions GMRES on the exact product at x.
+          long calls = 0;
+          Timed tm(times_.krylov, calls);
+          system.linearize(x);
+          x_fd_.resize(n);
+          const auto kr = gmres_.solve(jv_exact, linear_, r_trial_, dx_, eta,
+                                       std::max(1, options_.krylov_max_iterations));
+          report.linear_iterations += kr.iterations;
+          times_.krylov_iterations += kr.iterations;
+          krylov_first_ = std::max(1, kr.iterations);
+          if (!kr.converged) {
+            have_factorization_ = false;
+            report.failure = "GMRES on the fresh preconditioner did not converge in " +
+                             std::to_string(kr.iterations) + " iterations (relative residual " +
+                             std::to_string(kr.residual) + ")";
+            break;
+          }
+        } else {
+          Timed ts(times_.solve, times_.solves);
+          linear_.solve(r_trial_, dx_);
+          report.linear_iterations += linear_.stats().iterations;
+        }
       }
     } catch (const NumericalError& e) {
       have_factorization_ = false;

@@ -41,6 +41,13 @@ class NonlinearSystem {
   /// factorization, assembling only to refactorize. Residual calls in between must not
   /// disturb the linearization.
   virtual bool has_jacobian_product() const { return false; }
+  /// With has_jacobian_product(): jacobian() assembles only an approximation of J, a
+  /// preconditioner cheap to factorize (the flow stage's short-bond conductance matrix in
+  /// 3D). Newton then never solves with the factorization directly: every solve is GMRES
+  /// on the exact product preconditioned by it, the first after a factorization allowed
+  /// NewtonOptions::krylov_max_iterations, and it refactorizes when staleness costs more
+  /// applications than a factorization is worth (never for the iteration count alone).
+  virtual bool jacobian_is_approximate() const { return false; }
   virtual void linearize(std::span<const double> /*x*/) {}
   virtual void jacobian_product(std::span<const double> /*v*/, std::span<double> /*out*/) {}
 };

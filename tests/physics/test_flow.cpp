@@ -24,6 +24,7 @@
 #include "material/retention.hpp"
 #include "physics/flow.hpp"
 #include "physics/mechanics.hpp"
+#include "product_error.hpp"
 
 namespace {
 
@@ -285,6 +286,86 @@ TEST(FlowExactness, QuadraticPressureLaplacian3D) {
   check_quadratic(3, {9, 9, 9}, 2.0);
 }
 
+// The short-bond conductance matrix (the 3D flow preconditioner, Flow::conductance_matrix):
+// calibrated on the lattice, it gives the tangent's product on a quadratic field at points
+// whose families (full and short) are complete around them — M v = J v = storage v -
+// dt V lambda lap v there, to round-off — for a short radius and for the whole family;
+// it is symmetric, and a broken bond carries nothing.
+void check_conductance(int dim, std::array<int, 3> n, double m) {
+  const double d = 0.01;
+  const Scene s = make_scene(dim, n, d, m);
+  const Index np = s.points.size();
+  const double hm[9] = {4.0e5, 1.0e5, -3.0e4, 1.0e5, -1.5e5, 2.0e4, -3.0e4, 2.0e4, 2.5e5};
+  std::vector<double> v(np), p(np, 2.0e4), pn(np, 1.0e4);
+  for (Index i = 0; i < np; ++i) {
+    const double* x = s.points.coords(i);
+    double q = 3.0 + 70.0 * x[0];
+    for (int a = 0; a < dim; ++a)
+      for (int b = 0; b < dim; ++b) q += 0.5 * hm[a * 3 + b] * x[a] * x[b];
+    v[i] = q;
+  }
+  const double k = 3.0e-12;
+  Flow flow = make_flow(s, {material(SaturatedRetention{}, k, 1.0)});
+  const FlowStep step{0.5, pn};
+  flow.linearize(p, step);
+  std::vector<double> jv(np), mv(np);
+  flow.tangent_product(v, jv);
+  for (const double radius : {1.75 * d, m * d}) {
+    std::vector<Index> parent;
+    const Family sub =
+        ppm::discretization::sub_family(s.points, s.family, s.family_options, radius, parent);
+    CsrMatrix a = flow.conductance_pattern(sub);
+    flow.conductance_matrix(sub, parent, a);
+    a.multiply(v, mv);
+    std::size_t full_sub = 0;
+    for (Index i = 0; i < np; ++i)
+      full_sub = std::max(full_sub, static_cast<std::size_t>(sub.end(i) - sub.begin(i)));
+    auto sub_full = [&](Index i) {
+      return static_cast<std::size_t>(sub.end(i) - sub.begin(i)) == full_sub;
+    };
+    double lap = 0.0;
+    for (int a2 = 0; a2 < dim; ++a2) lap += hm[a2 * 3 + a2];
+    const double flux = 0.5 * std::pow(d, dim) * (k / 1e-3) * lap;  // dt V lambda lap
+    int checked = 0;
+    for (Index i = 0; i < np; ++i) {
+      if (!deep_interior(s, i) || !sub_full(i)) continue;
+      bool all = true;
+      for (Index b = sub.begin(i); b < sub.end(i); ++b) all = all && sub_full(sub.neighbors[b]);
+      if (!all) continue;
+      ++checked;
+      EXPECT_NEAR((mv[i] - jv[i]) / flux, 0.0, 1e-9) << "point " << i << ", radius " << radius / d;
+    }
+    EXPECT_GT(checked, 0);
+    const auto md = dense(a);
+    for (Index i = 0; i < np; ++i)
+      for (Index j = 0; j < i; ++j) ASSERT_EQ(md[i * np + j], md[j * np + i]) << i << ", " << j;
+  }
+  // A broken bond: no conductance across it, in both rows.
+  std::vector<Index> parent;
+  const Family sub =
+      ppm::discretization::sub_family(s.points, s.family, s.family_options, 1.75 * d, parent);
+  const Index c = (dim == 3 ? n[2] / 2 : 0) * n[0] * n[1] + n[1] / 2 * n[0] + n[0] / 2;
+  const Index b0 = parent[sub.begin(c)], b1 = parent[sub.begin(c) + 1];
+  std::vector<std::uint8_t> broken(s.family.num_bonds(), 0);
+  break_bond(s.family, broken, b0);
+  flow.update_bonds(broken);
+  flow.linearize(p, step);
+  CsrMatrix a = flow.conductance_pattern(sub);
+  flow.conductance_matrix(sub, parent, a);
+  const Index j = s.family.neighbors[b0];
+  ASSERT_GE(a.find(c, j), 0);
+  EXPECT_EQ(a.val[a.find(c, j)], 0.0);
+  EXPECT_EQ(a.val[a.find(j, c)], 0.0);
+  EXPECT_LT(a.val[a.find(c, s.family.neighbors[b1])], 0.0);
+}
+
+TEST(FlowConductance, ReproducesTheTangentOnQuadraticFields2D) {
+  check_conductance(2, {15, 14, 1}, 3.0);
+}
+TEST(FlowConductance, ReproducesTheTangentOnQuadraticFields3D) {
+  check_conductance(3, {9, 9, 9}, 2.0);
+}
+
 // ---------------------------------------------------------------------------------------
 // (3) Pairwise conservation and the water balance on a damaged block.
 
@@ -427,17 +508,7 @@ double flow_product_error(const Flow& flow, const std::vector<double>& p, const 
   for (unsigned seed : {3u, 5u}) {
     const std::vector<double> v = random_vector(n, -1.0, 1.0, seed);
     flow.tangent_product(v, out);
-    double scale = 0.0, e = 0.0;
-    for (Index i = 0; i < n; ++i) {
-      double av = 0.0, mag = 0.0;
-      for (Index k = a.row_ptr[i]; k < a.row_ptr[i + 1]; ++k) {
-        av += a.val[k] * v[a.col[k]];
-        mag += std::abs(a.val[k] * v[a.col[k]]);
-      }
-      scale = std::max(scale, mag);
-      e = std::max(e, std::abs(out[i] - av));
-    }
-    err = std::max(err, e / scale);
+    err = std::max(err, ppm::test::product_error(a, v, out));
   }
   return err;
 }

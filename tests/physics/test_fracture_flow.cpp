@@ -27,6 +27,7 @@
 #include "physics/flow.hpp"
 #include "physics/fracture_flow.hpp"
 #include "physics/mechanics.hpp"
+#include "product_error.hpp"
 
 namespace {
 
@@ -346,19 +347,25 @@ void check_tangent(int dim) {
     ff.residual(flow, other, step, fstep, r);
     const auto v = random_vector(nu, -1.0, 1.0, 29);
     ff.tangent_product(flow, v, out);
-    double e = 0.0, scale = 0.0, frac = 0.0;
-    for (Index i = 0; i < nu; ++i) {
-      double av = 0.0, mag = 0.0;
-      for (Index k = a.row_ptr[i]; k < a.row_ptr[i + 1]; ++k) {
-        av += a.val[k] * v[a.col[k]];
-        mag += std::abs(a.val[k] * v[a.col[k]]);
-      }
-      scale = std::max(scale, mag);
-      e = std::max(e, std::abs(out[i] - av));
-      if (i >= np) frac = std::max(frac, std::abs(av));
-    }
+    double frac = 0.0;  // the fracture rows' part of the product
+    for (Index f = 0; f < pf; ++f) frac = std::max(frac, std::abs(out[np + f]));
     EXPECT_GT(frac, 0.0);
-    EXPECT_LT(e / scale, 1e-13) << "tangent_product against the assembled tangent";
+    EXPECT_LT(ppm::test::product_error(a, v, out), 1e-13)
+        << "tangent_product against the assembled tangent";
+    // couple() over the exact bulk tangent is the coupled tangent (the path of the 3D flow
+    // preconditioner, which couples the conductance matrix instead).
+    CsrMatrix bt = flow.tangent_pattern();
+    flow.tangent(std::span<const double>(x).subspan(0, np), step, bt);
+    CsrMatrix c = ff.coupled_pattern(flow, bt);
+    ASSERT_EQ(c.nnz(), a.nnz());
+    ff.couple(bt, c);
+    EXPECT_EQ(c.col, a.col);
+    double ce = 0.0, amax = 0.0;
+    for (Index k = 0; k < a.nnz(); ++k) {
+      ce = std::max(ce, std::abs(c.val[k] - a.val[k]));
+      amax = std::max(amax, std::abs(a.val[k]));
+    }
+    EXPECT_LT(ce, 1e-14 * amax) << "couple() over the bulk tangent";
   }
   std::vector<double> rp(nu), rm(nu);
   const double h = 1e-3;

@@ -2,7 +2,8 @@
 // gives the direct solver's answer on a small cracked 3D correspondence block, with bonds
 // breaking (the preconditioner is rebuilt on the new bonds), both on the assembled tangent
 // and matrix-free (solver.factorization.matrix_free, the default: CG multiplies by
-// directional differences of the residual and no tangent is ever assembled).
+// directional differences of the residual and no tangent is ever assembled); and the flow
+// stage's conductance preconditioner gives the factorized flow tangent's answer.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -75,6 +76,90 @@ TEST(SolverPaths, BondPreconditionedCgMatchesCholmodWithBreakage) {
               << "); max |u - u_direct| / max |u| = " << diff / scale << "\n";
     EXPECT_EQ(direct.broken, r->broken) << what;
     EXPECT_LT(diff, 1e-8 * scale) << what;
+  }
+}
+
+// The flow stage's 3D preconditioner (solver.flow_linear: conductance, the 3D default):
+// GMRES on the exact tangent product preconditioned by the short-bond conductance matrix
+// gives what the factorized 2 delta tangent (umfpack) gives, on an unsaturated cracked
+// block with fracture flow (the pre-cut crack's points are fracture unknowns from the
+// start, so the coupled rows are exercised), a drained top and bonds breaking; water
+// balanced in every step. Also 2D with conductance chosen explicitly.
+std::string wet_scene(int dim, const std::string& flow_linear) {
+  std::ostringstream os;
+  os << "ppm: 1\ndimension: " << dim << "\ngeometry:\n";
+  if (dim == 3) {
+    os << "  domain: {box: {min: [0, 0, 0], max: [0.008, 0.008, 0.006]}}\n"
+       << "  spacing: 0.001\n  horizon_ratio: 3\n"
+       << "  cracks:\n    - {polygon: [[-1, 0.004, -1], [0.004, 0.004, -1], [0.004, 0.004, 1], "
+          "[-1, 0.004, 1]]}\n"
+       << "  sets:\n    bottom: {box: {min: [-1, -1, -1], max: [1, 0.0011, 1]}}\n"
+       << "    top: {box: {min: [-1, 0.0069, -1], max: [1, 1, 1]}}\n";
+  } else {
+    os << "  domain: {box: {min: [0, 0], max: [0.016, 0.016]}}\n"
+       << "  spacing: 0.001\n  horizon_ratio: 3\n"
+       << "  cracks:\n    - {polyline: [[-0.001, 0.008], [0.006, 0.008]]}\n"
+       << "  sets:\n    bottom: {box: {min: [-1, -1], max: [1, 0.0011]}}\n"
+       << "    top: {box: {min: [-1, 0.0149], max: [1, 1]}}\n";
+  }
+  const std::string zero = dim == 3 ? "x: 0, y: 0, z: 0" : "x: 0, y: 0";
+  const std::string pull = dim == 3 ? "x: 0, y: '1.5e-6*t', z: 0" : "x: 0, y: '1.5e-6*t'";
+  os << "materials:\n  soil:\n    model: correspondence_elastic\n    bulk_modulus: 1.0e9\n"
+     << "    shear_modulus: 0.6e9\n    solid_density: 2000\n    porosity: 0.25\n"
+     << "    fracture: {energy_release_rate: 2.0}\n"
+     << "    fluid: {density: 1000, viscosity: 1.0e-3, permeability: 1.0e-14, bulk_modulus: "
+        "2.2e9, retention: {model: van_genuchten, n: 1.8, air_entry: 5.0e4}}\n"
+     << "physics: {fluid: unsaturated, fracture_flow: true}\n"
+     << "initial: {suction: 2.0e4, zero_total_stress: true}\n"
+     << "boundary_conditions:\n"
+     << "  - {set: bottom, displacement: {" << zero << "}}\n"
+     << "  - {set: top, displacement: {" << pull << "}}\n"
+     << "  - {set: top, pressure: 0}\n"
+     << "time: {end: 4, step: 1}\n"
+     << "solver: {newton: {rtol: 1.0e-10}, flow_linear: " << flow_linear << "}\n";
+  return os.str();
+}
+
+TEST(SolverPaths, FlowConductancePreconditionerMatchesTheFactorizedTangent) {
+  struct Run {
+    std::vector<double> p;
+    Index broken = 0, fracture = 0;
+    long flow_tangents = 0;
+    double balance = 0.0;
+  };
+  auto run = [](int dim, const char* flow_linear) {
+    const auto scene = io::parse_scene_text(wet_scene(dim, flow_linear), "wet.yaml");
+    const auto model = build_model(scene);
+    Simulation sim(scene, model);
+    Run r;
+    r.fracture = sim.fracture_pressure_unknowns();
+    for (int k = 1; k <= 4; ++k) {
+      std::string why;
+      EXPECT_TRUE(sim.advance(1.0, &why)) << why;
+      r.balance = std::max(r.balance, std::abs(sim.water_balance_error()));
+    }
+    const auto p = sim.pressure();
+    r.p.assign(p.begin(), p.end());
+    r.broken = sim.broken_bond_count();
+    return r;
+  };
+  for (const int dim : {3, 2}) {
+    const Run lu = run(dim, "umfpack"), cond = run(dim, dim == 3 ? "auto" : "conductance");
+    EXPECT_GT(lu.fracture, 0) << dim << "D";
+    EXPECT_EQ(lu.broken, cond.broken) << dim << "D";
+    if (dim == 3) EXPECT_GT(lu.broken, 0) << "bonds break in the 3D block";
+    ASSERT_EQ(lu.p.size(), cond.p.size());
+    double diff = 0.0, scale = 0.0;
+    for (std::size_t i = 0; i < lu.p.size(); ++i) {
+      diff = std::max(diff, std::abs(lu.p[i] - cond.p[i]));
+      scale = std::max(scale, std::abs(lu.p[i]));
+    }
+    std::cout << dim << "D: broken " << lu.broken << ", fracture unknowns " << lu.fracture
+              << ", max |p - p_umfpack| / max |p| = " << diff / scale << ", water balance "
+              << lu.balance << " / " << cond.balance << "\n";
+    EXPECT_GT(scale, 1e3);
+    EXPECT_LT(diff, 1e-7 * scale) << dim << "D";
+    EXPECT_LT(cond.balance, 1e-8) << dim << "D";
   }
 }
 

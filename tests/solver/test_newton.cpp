@@ -38,10 +38,13 @@ class Chain final : public NonlinearSystem {
     }
   }
   void jacobian(std::span<const double> x, linalg::CsrMatrix& a) override {
+    // approximate: the preconditioner drops the cubic term and halves the coupling.
+    const double off = approximate ? 0.5 : 1.0, cubic = approximate ? 0.0 : 3 * c_;
     for (Index i = 0; i < n_; ++i)
       for (Index p = a.row_ptr[i]; p < a.row_ptr[i + 1]; ++p)
-        a.val[p] = a.col[p] == i ? 2 * k_ + 3 * c_ * x[i] * x[i] : -k_;
+        a.val[p] = a.col[p] == i ? 2 * k_ + cubic * x[i] * x[i] : -off * k_;
   }
+  bool jacobian_is_approximate() const override { return approximate; }
   const linalg::CsrMatrix& pattern() const override { return pattern_; }
   // The exact product, when offered: J(x_lin) v.
   bool has_jacobian_product() const override { return offer_product; }
@@ -61,6 +64,7 @@ class Chain final : public NonlinearSystem {
   std::uint64_t version = 1;
   int residual_calls = 0;
   bool offer_product = false;
+  bool approximate = false;  // with offer_product: jacobian() is only a preconditioner
   int products = 0;
   std::vector<double> x_lin;
   bool poison_ = false;
@@ -245,6 +249,52 @@ TEST(Newton, ExactJacobianProductReplacesTheAssembledTangent) {
   EXPECT_EQ(na, 0);
   EXPECT_EQ(xp[0], 0.25);
   for (Index i = 0; i < 30; ++i) EXPECT_NEAR(xp[i], xa[i], 1e-12 * std::abs(xa[i]) + 1e-14);
+}
+
+// An approximate Jacobian (a preconditioner: here without the cubic term and with half the
+// coupling) with the exact product: every solve is GMRES, none direct; Newton converges to
+// the exact solution in about exact Newton's iterations, and a factorization serves many
+// solves (refactorized by the staleness budget only, not by the iteration count).
+TEST(Newton, ApproximateJacobianPreconditionsGmresOnTheExactProduct) {
+  Chain sys(40, 1.0, 5.0, 0.7);
+  sys.offer_product = true;
+  sys.approximate = true;
+  auto lin = linalg::make_linear_solver(cholmod());
+  NewtonOptions o;
+  o.rtol = 1e-12;
+  o.refactorize_after = 2;  // ignored here: the preconditioner always needs more
+  o.krylov_budget = 1000;
+  Newton newton(o, *lin);
+  std::vector<double> x(40, 0.0);
+  const auto rep = newton.solve(sys, x);
+  ASSERT_TRUE(rep.converged) << rep.failure;
+  EXPECT_EQ(rep.factorizations, 1);
+  EXPECT_EQ(rep.krylov_solves, rep.iterations - 1);
+  EXPECT_EQ(newton.times().solves, 0) << "no direct solve with an approximate factorization";
+  EXPECT_GT(rep.linear_iterations, 3 * rep.iterations);
+  Chain ref_sys(40, 1.0, 5.0, 0.7);
+  auto lin2 = linalg::make_linear_solver(cholmod());
+  o.reuse = FactorizationReuse::exact;
+  Newton exact(o, *lin2);
+  std::vector<double> xr(40, 0.0);
+  const auto ref = exact.solve(ref_sys, xr);
+  ASSERT_TRUE(ref.converged);
+  EXPECT_LE(rep.iterations, ref.iterations + 1);
+  for (Index i = 0; i < 40; ++i) EXPECT_NEAR(x[i], xr[i], 1e-10 * std::abs(xr[i]) + 1e-13);
+  // Too few GMRES iterations for the fresh preconditioner: a clear failure, no direct solve.
+  Chain hard(40, 1.0, 5.0, 0.7);
+  hard.offer_product = true;
+  hard.approximate = true;
+  auto lin3 = linalg::make_linear_solver(cholmod());
+  NewtonOptions o3 = o;
+  o3.reuse = FactorizationReuse::krylov;
+  o3.krylov_max_iterations = 2;
+  Newton capped(o3, *lin3);
+  std::vector<double> y(40, 0.0);
+  const auto bad = capped.solve(hard, y);
+  EXPECT_FALSE(bad.converged);
+  EXPECT_NE(bad.failure.find("GMRES on the fresh preconditioner"), std::string::npos)
+      << bad.failure;
 }
 
 TEST(Newton, KrylovReuseSurvivesAJacobianChangeWithoutRefactorizing) {
