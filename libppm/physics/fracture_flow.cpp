@@ -163,6 +163,7 @@ struct FractureFlow::Impl {
   // Coupled pattern.
   mutable Index pattern_for = -1;
   mutable Index bulk_rows = -1;
+  mutable Index exact_for = -1;  ///< pattern_builds when `pattern` was built
   mutable Index pattern_builds = 0;
   mutable linalg::CsrMatrix pattern;
   mutable linalg::CsrMatrix bulk_tan;
@@ -237,6 +238,12 @@ struct FractureFlow::Impl {
   }
   void gather() const;
   void leak(Index f, double pw, double pfv, double& l, double& dl_dpw, double& dl_dpf) const;
+  /// The fracture stencil (fadj) of the current set; pattern_builds counts its builds.
+  void build_stencil() const;
+  /// The coupled pattern over a bulk block pattern `bp` (N x N) and the fracture stencil.
+  linalg::CsrMatrix coupled_over(const linalg::CsrMatrix& bp) const;
+  /// build_stencil() and the exact coupled pattern over the bulk's 2 delta tangent pattern
+  /// (built only when asked for: the 3D conductance preconditioner never needs it).
   void build_pattern(const Flow& bulk) const;
   template <int D>
   void fracture_rows(const double* pfv, const FlowStep& step, linalg::CsrMatrix& a) const;
@@ -579,9 +586,8 @@ void FractureFlow::Impl::check(const Flow& bulk, std::span<const double> x,
   need(fs.source.size(), false, "source");
 }
 
-void FractureFlow::Impl::build_pattern(const Flow& bulk) const {
+void FractureFlow::Impl::build_stencil() const {
   if (pattern_for == version && bulk_rows == n) return;
-  const linalg::CsrMatrix& bp = bulk.tangent_pattern();
   const Index p = pf();
   // Fracture 2 delta stencil over Gamma_flow bonds, in unknown indices.
   fadj_off.assign(p + 1, 0);
@@ -610,6 +616,17 @@ void FractureFlow::Impl::build_pattern(const Flow& bulk) const {
     fadj.insert(fadj.end(), row.begin(), row.end());
     fadj_off[f + 1] = static_cast<Index>(fadj.size());
   }
+  Index max_adj = 1;
+  for (Index f = 0; f < p; ++f) max_adj = std::max(max_adj, fadj_off[f + 1] - fadj_off[f]);
+  slot.assign(nt, std::vector<Index>(std::max<Index>(p, 1), -1));
+  rowbuf.assign(nt, std::vector<double>(max_adj, 0.0));
+  pattern_for = version;
+  bulk_rows = n;
+  ++pattern_builds;
+}
+
+linalg::CsrMatrix FractureFlow::Impl::coupled_over(const linalg::CsrMatrix& bp) const {
+  const Index p = pf();
   linalg::CsrMatrix a;
   a.rows = n + p;
   a.row_ptr.assign(n + p + 1, 0);
@@ -631,15 +648,16 @@ void FractureFlow::Impl::build_pattern(const Flow& bulk) const {
     for (Index k = fadj_off[f]; k < fadj_off[f + 1]; ++k) a.col[pos++] = n + fadj[k];
   }
   a.val.assign(a.col.size(), 0.0);
-  pattern = std::move(a);
+  return a;
+}
+
+void FractureFlow::Impl::build_pattern(const Flow& bulk) const {
+  build_stencil();
+  if (exact_for == pattern_builds) return;
+  const linalg::CsrMatrix& bp = bulk.tangent_pattern();
+  pattern = coupled_over(bp);
   bulk_tan = bp;
-  Index max_adj = 1;
-  for (Index f = 0; f < p; ++f) max_adj = std::max(max_adj, fadj_off[f + 1] - fadj_off[f]);
-  slot.assign(nt, std::vector<Index>(std::max<Index>(p, 1), -1));
-  rowbuf.assign(nt, std::vector<double>(max_adj, 0.0));
-  pattern_for = version;
-  bulk_rows = n;
-  ++pattern_builds;
+  exact_for = pattern_builds;
 }
 
 template <int D>
@@ -721,9 +739,12 @@ void FractureFlow::Impl::fracture_block(std::span<const double> x, const FlowSte
     // fracture_rows() writes it.
     frac_rows.rows = n + p;
     frac_rows.row_ptr.assign(n + p + 1, 0);
-    const Index start = pattern.row_ptr[n];
-    for (Index f = 0; f <= p; ++f) frac_rows.row_ptr[n + f] = pattern.row_ptr[n + f] - start;
-    frac_rows.col.assign(pattern.col.begin() + start, pattern.col.end());
+    frac_rows.col.clear();
+    for (Index f = 0; f < p; ++f) {
+      frac_rows.col.push_back(fpts[f]);
+      for (Index k = fadj_off[f]; k < fadj_off[f + 1]; ++k) frac_rows.col.push_back(n + fadj[k]);
+      frac_rows.row_ptr[n + f + 1] = static_cast<Index>(frac_rows.col.size());
+    }
     frac_rows.val.assign(frac_rows.col.size(), 0.0);
     frac_rows_for = pattern_builds;
   }
@@ -1091,7 +1112,7 @@ void FractureFlow::linearize(const Flow& bulk, std::span<const double> x, const 
                              const FractureStep& fstep) const {
   const Impl& m = *impl_;
   m.check(bulk, x, fstep);
-  m.build_pattern(bulk);
+  m.build_stencil();
   const Index n = m.n, p = m.pf();
   bulk.linearize(x.subspan(0, n), step);
   m.fracture_block(x, step);
@@ -1120,32 +1141,12 @@ void FractureFlow::tangent_product(const Flow& bulk, std::span<const double> v,
 const linalg::CsrMatrix& FractureFlow::coupled_pattern(const Flow& bulk,
                                                        const linalg::CsrMatrix& bulk_block) const {
   const Impl& m = *impl_;
-  m.build_pattern(bulk);
-  const Index n = m.n, p = m.pf();
-  if (bulk_block.rows != n) fail("coupled_pattern needs an N x N bulk block");
+  if (bulk.num_points() != m.n || bulk_block.rows != m.n) {
+    fail("coupled_pattern needs an N x N bulk block");
+  }
+  m.build_stencil();
   if (m.over_for == m.pattern_builds && m.over_nnz == bulk_block.nnz()) return m.over_pattern;
-  linalg::CsrMatrix a;
-  a.rows = n + p;
-  a.row_ptr.assign(n + p + 1, 0);
-  for (Index i = 0; i < n; ++i) {
-    a.row_ptr[i + 1] = a.row_ptr[i] + (bulk_block.row_ptr[i + 1] - bulk_block.row_ptr[i]) +
-                       (m.fidx[i] >= 0 ? 1 : 0);
-  }
-  const Index start = m.pattern.row_ptr[n];
-  for (Index f = 0; f < p; ++f) {
-    a.row_ptr[n + f + 1] =
-        a.row_ptr[n + f] + (m.pattern.row_ptr[n + f + 1] - m.pattern.row_ptr[n + f]);
-  }
-  a.col.resize(a.row_ptr[n + p]);
-  for (Index i = 0; i < n; ++i) {
-    Index pos = a.row_ptr[i];
-    for (Index k = bulk_block.row_ptr[i]; k < bulk_block.row_ptr[i + 1]; ++k)
-      a.col[pos++] = bulk_block.col[k];
-    if (m.fidx[i] >= 0) a.col[pos++] = n + m.fidx[i];
-  }
-  std::copy(m.pattern.col.begin() + start, m.pattern.col.end(), a.col.begin() + a.row_ptr[n]);
-  a.val.assign(a.col.size(), 0.0);
-  m.over_pattern = std::move(a);
+  m.over_pattern = m.coupled_over(bulk_block);
   m.over_for = m.pattern_builds;
   m.over_nnz = bulk_block.nnz();
   return m.over_pattern;

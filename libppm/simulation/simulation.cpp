@@ -1140,7 +1140,7 @@ struct Simulation::Impl {
     }
     // A fracture set that changed since the last solve: a fresh Newton analyses the new
     // pattern (the symbolic analysis is per pattern, not only per size).
-    ff->tangent_pattern(*flow);
+    flow_system->pattern();  // the fracture set's pattern (builds it when the set changed)
     if (ff->pattern_version() != flow_pattern_version) {
       auto fresh = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
       fresh->add_times(flow_newton->times());
@@ -1989,7 +1989,7 @@ struct Simulation::Impl {
     }
     if (fluid) {
       if (ff) {
-        ff->tangent_pattern(*flow);  // the fracture set's pattern, as the flow stage builds it
+        flow_system->pattern();  // the fracture set's pattern, as the flow stage builds it
         auto fresh = std::make_unique<solver::Newton>(flow_newton->options(), *flow_linear);
         fresh->add_times(flow_newton->times());
         flow_newton = std::move(fresh);
