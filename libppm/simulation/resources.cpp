@@ -15,12 +15,20 @@ std::string MemoryEstimate::describe() const {
   char buf[320];
   std::snprintf(buf, sizeof buf,
                 "%lld points, %lld bonds, %lld tangent nonzeros: families %.2f GiB + tangent "
-                "%.2f GiB + factorization %.2f GiB = %.2f GiB%s",
+                "%.2f GiB + factorization %.2f GiB",
                 static_cast<long long>(points), static_cast<long long>(bonds),
                 static_cast<long long>(tangent_nonzeros), family_bytes / 1073741824.0,
-                tangent_bytes / 1073741824.0, factor_bytes / 1073741824.0,
-                total_bytes() / 1073741824.0, pcg_bond ? " (mechanics: pcg_bond)" : "");
-  return buf;
+                tangent_bytes / 1073741824.0, factor_bytes / 1073741824.0);
+  std::string out = buf;
+  if (flow_bytes > 0) {
+    std::snprintf(buf, sizeof buf, " + flow %.2f GiB", flow_bytes / 1073741824.0);
+    out += buf;
+  }
+  std::snprintf(buf, sizeof buf, " = %.2f GiB", total_bytes() / 1073741824.0);
+  out += buf;
+  if (pcg_bond) out += " (mechanics: pcg_bond)";
+  if (flow_conductance) out += " (flow: conductance)";
+  return out;
 }
 
 Index estimate_point_count(const io::Scene& scene) {
@@ -92,6 +100,28 @@ MemoryEstimate estimate(const io::Scene& scene, Index points, bool pcg) {
     e.factor_bytes = 0.5 * (pcg ? nnz_p : nnz) * std::max(fill, 1.0) * 8.0;
   }
   e.pcg_bond = pcg;
+  if (scene.physics.fluid != io::FluidPhysics::none) {
+    // Flow: per bond xi, w (2 dim doubles), |xi|, omega, gravity, Qh and the product's
+    // dQh (5 doubles); the factorized matrix (one dof per point, block 1) held three times
+    // (the system's, Newton's, the solver's copy; 16 B an entry), its LU factor (both
+    // triangles, the fill model above) and GMRES's basis (200 vectors with the conductance
+    // preconditioner, 60 with the tangent). The 2 delta tangent also keeps Flow's
+    // adjacency (8 B an entry).
+    e.flow_conductance = uses_flow_conductance(scene);
+    const double stencil =
+        e.flow_conductance
+            ? static_cast<double>(
+                  discretization::family_stencil(dim, std::min(scene.solver.pcg_bond_radius, m))
+                      .size()) +
+                  1
+            : static_cast<double>(discretization::family_stencil(dim, 2 * m).size()) + 1;
+    const double nnz_f = n * stencil;
+    const double fill =
+        dim == 2 ? 0.5 * std::log2(std::max(n, 2.0)) : std::pow(std::max(n, 1.0), 1.0 / 3.0) / 4.0;
+    e.flow_bytes =
+        n * family * (16.0 * dim + 40.0) + nnz_f * (16.0 * 3 + (e.flow_conductance ? 0.0 : 8.0)) +
+        nnz_f * std::max(fill, 1.0) * 8.0 + (e.flow_conductance ? 200.0 : 60.0) * n * 8.0;
+  }
   return e;
 }
 
@@ -104,6 +134,11 @@ bool uses_pcg_bond(const io::Scene& scene, Index points) {
     return false;
   const double mem = physical_memory_bytes();
   return mem > 0 && estimate(scene, points, false).total_bytes() > 0.5 * mem;
+}
+
+bool uses_flow_conductance(const io::Scene& scene) {
+  return scene.solver.flow_linear == io::FlowLinearChoice::conductance ||
+         (scene.solver.flow_linear == io::FlowLinearChoice::automatic && scene.dimension == 3);
 }
 
 MemoryEstimate estimate_memory(const io::Scene& scene, Index points) {

@@ -17,8 +17,13 @@ struct MemoryEstimate {
   double family_bytes = 0;     ///< CSR + per-bond state
   double tangent_bytes = 0;    ///< pattern + values, all copies the solver keeps
   double factor_bytes = 0;     ///< sparse direct factor (fill-in model, see .cpp)
-  bool pcg_bond = false;       ///< the mechanical stage uses pcg_bond (uses_pcg_bond())
-  double total_bytes() const { return family_bytes + tangent_bytes + factor_bytes; }
+  /// The flow stage (0 when dry): its per-bond arrays, the matrix it factorizes (the 2 delta
+  /// tangent, or the short-bond conductance matrix: uses_flow_conductance()), that factor and
+  /// the GMRES basis.
+  double flow_bytes = 0;
+  bool pcg_bond = false;          ///< the mechanical stage uses pcg_bond (uses_pcg_bond())
+  bool flow_conductance = false;  ///< the flow stage uses the conductance preconditioner
+  double total_bytes() const { return family_bytes + tangent_bytes + factor_bytes + flow_bytes; }
   std::string describe() const;  ///< one line, in GiB
 };
 
@@ -36,6 +41,10 @@ MemoryEstimate estimate_memory(const io::Scene& scene, Index points);
 /// picked. Scenes with fluid keep the direct solvers under auto (the bond preconditioner
 /// lacks the undrained stiffness of their mechanical stage).
 bool uses_pcg_bond(const io::Scene& scene, Index points);
+
+/// solver.flow_linear: conductance, or auto in 3D: the flow stage factorizes the short-bond
+/// conductance matrix (Flow::conductance_matrix) instead of its 2 delta tangent.
+bool uses_flow_conductance(const io::Scene& scene);
 
 /// Physical memory of this machine in bytes (0 if unknown).
 double physical_memory_bytes();

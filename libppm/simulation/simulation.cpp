@@ -647,8 +647,7 @@ struct Simulation::Impl {
     // solver.flow_linear: in 3D the 2 delta flow tangent (~900 entries a row at m = 3) is
     // too dense to factorize often; the short-bond conductance matrix preconditions GMRES
     // on the exact product instead (docs/numerics.md, "Flow preconditioner").
-    const bool conductance = s.solver.flow_linear == io::FlowLinearChoice::conductance ||
-                             (s.solver.flow_linear == io::FlowLinearChoice::automatic && dim == 3);
+    const bool conductance = uses_flow_conductance(s);
     if (conductance) {
       discretization::FamilyOptions fo3;
       fo3.horizon_ratio = m.horizon / m.points.spacing;

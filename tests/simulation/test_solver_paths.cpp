@@ -188,6 +188,20 @@ TEST(SolverPaths, MemoryEstimateFollowsTheSolver) {
   EXPECT_TRUE(uses_pcg_bond(small, 1000000));
   EXPECT_EQ(estimate_memory(small, 1000000).total_bytes(), free.total_bytes());
   EXPECT_TRUE(estimate_memory(small, 1000000).describe().find("pcg_bond") != std::string::npos);
+  EXPECT_EQ(direct.flow_bytes, 0.0) << "a dry scene has no flow stage";
+  // The flow stage: in 3D (auto = conductance) its short-bond matrix and factor instead of
+  // the 2 delta tangent's; the line says which.
+  const auto wet3 = io::parse_scene_text(wet_scene(3, "auto"), "wet.yaml");
+  const auto lu3 = io::parse_scene_text(wet_scene(3, "umfpack"), "wet.yaml");
+  EXPECT_TRUE(uses_flow_conductance(wet3));
+  EXPECT_FALSE(uses_flow_conductance(lu3));
+  EXPECT_FALSE(uses_flow_conductance(io::parse_scene_text(wet_scene(2, "auto"), "wet.yaml")));
+  const auto ew = estimate_memory(wet3, 100000), el = estimate_memory(lu3, 100000);
+  EXPECT_GT(ew.flow_bytes, 0.0);
+  EXPECT_LT(ew.flow_bytes, el.flow_bytes / 4.0);
+  EXPECT_EQ(ew.total_bytes() - ew.flow_bytes, el.total_bytes() - el.flow_bytes);
+  EXPECT_NE(ew.describe().find("(flow: conductance)"), std::string::npos) << ew.describe();
+  EXPECT_NE(el.describe().find(" + flow "), std::string::npos) << el.describe();
 }
 
 }  // namespace
