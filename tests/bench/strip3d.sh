@@ -8,7 +8,8 @@
 # What it measured is in the test's comment (tests/verification/test_fracture_energy.cpp):
 # 2026-12-24: the ordinary model arrests with grips of one row and breaks along the grip
 # edges with grips of delta (m = 3: 250 s at 1 thread); the correspondence model runs
-# straight: D = 1.188 G_c da at m = 3 and 1.099 at m = 4 (4m rows; 132 s and 1,768 s).
+# straight: D = 1.188 G_c da at m = 3, 1.099 at m = 4 and 1.054 at m = 5 (4m rows; 132 s,
+# 1,768 s and 6,733 s).
 set -euo pipefail
 build=${1:-build/release}
 export OMP_NUM_THREADS=${2:-2}

@@ -273,6 +273,9 @@ TEST(FractureEnergy, SteadyCrackGrowthOrdinaryM4) {
 //   points, 257 bonds a point): D / (G_c da) = 1.099, bonds 1.048, running load 1.101, 130
 //   samples, 126 of 35,037 broken bonds off the line (1,768 s)** — within the 15 %,
 //   as the 2D strip at m = 4. (6m rows at m = 3: 1.225, bonds 1.043, 670 s.)
+//   **m = 5 (13,200 points, ~515 bonds a point, 2026-12-25, two threads, pcg_bond on the bonds
+//   within 1.75 d): D / (G_c da) = 1.054, bonds 1.034, running load 1.056, 218 samples, 616 of
+//   134,453 broken bonds off the line (6,733 s)** (DISABLED_SteadyCrackGrowth3DCorrespondenceM5).
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
   // pcg_bond (matrix-free): the LPS tangent at m = 3 (6,804 points) took 3.1 GB and was
   // refactorized every Newton iteration with CHOLMOD.
@@ -292,8 +295,8 @@ TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DOrdinary) {
            run_strip({.m = m, .rows_per_m = 4, .dim = 3, .linear = "pcg_bond"}));
 }
 
-// The third m of the 3D correspondence strip (13,200 points, ~515 bonds a point: hours at
-// one thread): run by tests/bench/strip3d.sh m5.
+// The third m of the 3D correspondence strip (13,200 points, ~515 bonds a point: 6,733 s at
+// two threads, D / (G_c da) = 1.054 on 2026-12-25): run by tests/bench/strip3d.sh m5.
 TEST(FractureEnergy, DISABLED_SteadyCrackGrowth3DCorrespondenceM5) {
   const StripResult r = run_strip({.m = 5, .rows_per_m = 4, .dim = 3, .linear = "pcg_bond"});
   std::cout << "3D strip, correspondence, m = 5, 4m rows: " << r.points << " points, " << r.samples
