@@ -198,6 +198,7 @@ int main(int argc, char** argv) {
       spdlog::info("time in mechanics: {}", summary.mechanics_times.describe());
     if (summary.flow_times.total() > 0.0)
       spdlog::info("time in flow: {}", summary.flow_times.describe());
+    spdlog::info("time per phase: {}", summary.phases.describe(summary.wall_seconds));
     spdlog::info("results: {}", std::filesystem::absolute(ro.output_path).string());
     return 0;
   });

@@ -34,7 +34,7 @@ boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}}
   - {set: top, displacement: {x: 0, y: "2.35e-8*t"}}
 time: {end: 2000, step: 1.0, beta3: 1.0}
-solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: umfpack}
+solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: auto}
 output:
   every: 20
   fields: [displacement, pressure, saturation, damage, dissipated_energy, broken,

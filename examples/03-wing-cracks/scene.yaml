@@ -36,7 +36,7 @@ boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}}
   - {set: top, displacement: {x: "1.0e-8*t", y: "-1.0e-8*t"}}
 time: {end: 3000, step: 1.0, beta3: 1.0}
-solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: umfpack}
+solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: auto}
 output:
   every: 50
   fields: [displacement, pressure, saturation, damage, dissipated_energy, broken,

@@ -34,7 +34,7 @@ boundary_conditions:
   - {set: base, displacement: {x: 0, y: 0, z: 0}}
   - {set: top_layer, water_flux: -1.5}
 time: {end: 10800, step: 1.0, beta3: 1.0}
-solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: umfpack}
+solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: auto}
 output:
   every: 300
   fields: [displacement, pressure, saturation, damage, dissipated_energy, broken,

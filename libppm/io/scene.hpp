@@ -268,7 +268,15 @@ struct TimeSpec {
   double adaptive_pressure_tolerance = 0.0;  ///< [Pa]; 0: 1e-3 max(max |p_0|, 1 kPa)
 };
 
-enum class LinearSolverChoice { automatic, cholmod, umfpack, cg, gmres, pcg_bond };
+enum class LinearSolverChoice {
+  automatic,
+  cholmod,
+  umfpack,
+  cg,
+  gmres,
+  pcg_bond,
+  cholmod_symmetric
+};
 /// The flow stage's linear solves (solver.flow_linear): auto = conductance in 3D, umfpack
 /// in 2D; umfpack = the 2 delta tangent factorized (GMRES on the kept factorization with
 /// the exact product); conductance = GMRES on the exact product preconditioned by the
@@ -293,6 +301,9 @@ struct SolverSpec {
   int max_iterations = 25;
   bool line_search = true;
   PredictorChoice predictor = PredictorChoice::quadratic;
+  /// solver.newton.secant_memory: pairs of earlier steps' corrections kept to move the
+  /// mechanical Newton's start by a least-squares secant step (solver::SecantMemory).
+  int secant_memory = 4;
   LinearSolverChoice linear = LinearSolverChoice::automatic;
   FlowLinearChoice flow_linear = FlowLinearChoice::automatic;
   double linear_rtol = 1e-10;

@@ -22,6 +22,7 @@ std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& opti
   switch (options.kind) {
     case LinearSolverKind::cholmod:
     case LinearSolverKind::umfpack:
+    case LinearSolverKind::cholmod_symmetric:
       return detail::make_direct_solver(options);
     case LinearSolverKind::cg:
     case LinearSolverKind::gmres:
@@ -30,7 +31,8 @@ std::unique_ptr<LinearSolver> make_linear_solver(const LinearSolverOptions& opti
       return std::make_unique<BondPreconditionedCg>(options);
   }
   throw InputError("",
-                   "linear solver: unknown kind (valid: cholmod, umfpack, cg, gmres, pcg_bond)");
+                   "linear solver: unknown kind (valid: cholmod, umfpack, cg, gmres, pcg_bond, "
+                   "cholmod_symmetric)");
 }
 
 }  // namespace ppm::linalg

@@ -21,6 +21,13 @@ enum class LinearSolverKind {
   /// bond-based delta-stencil stiffness for 3D correspondence tangents, issue 8);
   /// linalg/preconditioned_cg.hpp. Needs set_preconditioner_matrix() before factorize().
   pcg_bond,
+  /// CHOLMOD on the symmetric part (A + A^T) / 2 of a structurally symmetric, nearly
+  /// symmetric A (the undrained coupled mechanical tangent): a preconditioner, not A's
+  /// inverse (factors_exactly() false), for GMRES on A. CHOLMOD's supernodal solve is
+  /// ~4x faster than UMFPACK's on the same 2D tangent. Falls back to UMFPACK on A (then
+  /// exact) when the symmetric part is not positive definite, or A's pattern is not
+  /// symmetric.
+  cholmod_symmetric,
 };
 
 enum class Preconditioner { jacobi, ilu };
@@ -62,6 +69,10 @@ class LinearSolver {
   /// inverse of the factorized matrix, so it can precondition Krylov on a nearby matrix
   /// (linalg/krylov.hpp; Newton's factorization reuse).
   virtual bool is_direct() const { return false; }
+  /// False when the factorized matrix is only near the one given (cholmod_symmetric):
+  /// solve() then applies a preconditioner, and Newton solves every system by GMRES on
+  /// the given matrix (solver/newton.hpp). True for every other solver.
+  virtual bool factors_exactly() const { return true; }
   /// x = M^-1 b with the factorization as it is, without iterative refinement: the
   /// preconditioner application of linalg/krylov.hpp (the Krylov method corrects).
   virtual void apply_inverse(std::span<const double> b, std::span<double> x) { solve(b, x); }

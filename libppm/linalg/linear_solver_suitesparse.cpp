@@ -19,6 +19,7 @@
 #include <suitesparse/cholmod.h>
 #include <suitesparse/umfpack.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -311,12 +312,123 @@ class UmfpackSolver final : public LinearSolver {
   LinearSolveStats stats_;
 };
 
+// ----------------------------------------------------- CHOLMOD on the symmetric part
+
+/// Factorizes S = (A + A^T) / 2 by CHOLMOD as a preconditioner for A: the mechanical
+/// tangent of the undrained split is symmetric but for the points whose water kernel
+/// differs from their strain gradient (cut bonds), and CHOLMOD's supernodal sweeps apply
+/// a factor of the same size ~4x faster than UMFPACK's (example 1's 2D tangent, 38 M
+/// factor entries: 27 against 115 ms, tests/bench/bench_perf.cpp "tangent"). When S is
+/// not positive definite, or A's pattern is not symmetric, it falls back to UMFPACK on A
+/// for good (exact from then on). Deterministic: the fallback depends on the values only.
+class SymmetricPartSolver final : public LinearSolver {
+ public:
+  explicit SymmetricPartSolver(const LinearSolverOptions& options)
+      : cholmod_(options), umfpack_(options) {}
+
+  void analyze(const CsrMatrix& a) override {
+    check_square(a, "cholmod_symmetric");
+    mirror_.assign(static_cast<std::size_t>(a.nnz()), -1);
+    bool symmetric_pattern = true;
+    for (Index r = 0; r < a.rows && symmetric_pattern; ++r)
+      for (Index k = a.row_ptr[r]; k < a.row_ptr[r + 1]; ++k) {
+        const Index t = a.find(a.col[k], r);
+        if (t < 0) {
+          symmetric_pattern = false;
+          break;
+        }
+        mirror_[static_cast<std::size_t>(k)] = t;
+      }
+    lu_ = lu_ || !symmetric_pattern;
+    analyzed_ = true;
+    rows_ = a.rows;
+    if (lu_) {
+      umfpack_.analyze(a);
+    } else {
+      sym_ = a;
+      cholmod_.analyze(sym_);
+    }
+    sync_stats();
+  }
+
+  void factorize(const CsrMatrix& a) override {
+    if (!analyzed_) analyze(a);
+    if (static_cast<Index>(mirror_.size()) != a.nnz() || rows_ != a.rows)
+      throw NumericalError(
+          "cholmod_symmetric: factorize called with a pattern other than the analyzed one");
+    if (!lu_) {
+      double asym = 0.0;
+      for (std::size_t k = 0; k < mirror_.size(); ++k) {
+        const double v = a.val[k], w = a.val[static_cast<std::size_t>(mirror_[k])];
+        sym_.val[k] = 0.5 * (v + w);
+        asym = std::max(asym, std::abs(v - w));
+      }
+      exact_ = !(asym > 0.0);
+      try {
+        cholmod_.factorize(sym_);
+        sync_stats();
+        return;
+      } catch (const NumericalError&) {
+        lu_ = true;  // not positive definite: UMFPACK on A from now on
+        umfpack_.analyze(a);
+      }
+    }
+    exact_ = true;
+    umfpack_.factorize(a);
+    sync_stats();
+  }
+
+  void solve(std::span<const double> b, std::span<double> x) override {
+    if (lu_)
+      umfpack_.solve(b, x);
+    else
+      cholmod_.solve(b, x);
+    sync_stats();
+  }
+  void apply_inverse(std::span<const double> b, std::span<double> x) override {
+    if (lu_)
+      umfpack_.apply_inverse(b, x);
+    else
+      cholmod_.solve(b, x);
+    sync_stats();
+  }
+  const LinearSolveStats& stats() const override { return stats_; }
+  std::string name() const override { return lu_ ? "umfpack" : "cholmod_symmetric"; }
+  bool is_direct() const override { return true; }
+  bool factors_exactly() const override { return lu_ || exact_; }
+
+ private:
+  void sync_stats() {
+    const auto& c = cholmod_.stats();
+    const auto& u = umfpack_.stats();
+    const auto& active = lu_ ? u : c;
+    stats_ = active;
+    stats_.analyses = c.analyses + u.analyses;
+    stats_.factorizations = c.factorizations + u.factorizations;
+    stats_.analyze_seconds = c.analyze_seconds + u.analyze_seconds;
+    stats_.factorize_seconds = c.factorize_seconds + u.factorize_seconds;
+    stats_.solve_seconds = c.solve_seconds + u.solve_seconds;
+  }
+
+  CholmodSolver cholmod_;
+  UmfpackSolver umfpack_;
+  CsrMatrix sym_;              ///< (A + A^T) / 2 on A's pattern
+  std::vector<Index> mirror_;  ///< position of entry (c, r) for entry k = (r, c)
+  bool lu_ = false;            ///< fell back to UMFPACK on A
+  bool analyzed_ = false;
+  Index rows_ = 0;
+  bool exact_ = false;  ///< A was symmetric at the last factorization
+  LinearSolveStats stats_;
+};
+
 }  // namespace
 
 namespace detail {
 
 std::unique_ptr<LinearSolver> make_direct_solver(const LinearSolverOptions& options) {
   if (options.kind == LinearSolverKind::cholmod) return std::make_unique<CholmodSolver>(options);
+  if (options.kind == LinearSolverKind::cholmod_symmetric)
+    return std::make_unique<SymmetricPartSolver>(options);
   return std::make_unique<UmfpackSolver>(options);
 }
 

@@ -380,6 +380,12 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
 
 solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::span<double> x,
                                               std::span<const double> guess) {
+  return solve(system, x, guess, nullptr);
+}
+
+solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::span<double> x,
+                                              std::span<const double> guess,
+                                              solver::SecantMemory* secant) {
   const Index n = map_.local_dofs;
   const auto constrained = system.constrained();
   r_.assign(n, 0.0);
@@ -409,6 +415,33 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
       report.residuals[0] = g;
       report.predicted = true;
     }
+  }
+  if (secant && secant->size() > 0 && std::isfinite(nrm) && nrm > target) {
+    // As solver::Newton: the least-squares secant step on global inner products (the same
+    // decision on every rank).
+    const solver::SecantMemory::Dot dot = [&](std::span<const double> a,
+                                              std::span<const double> b) {
+      double local = 0.0;
+      for (Index k : map_.owned_local)
+        if (!constrained[k]) local += a[k] * b[k];
+      return sum_all(local);
+    };
+    std::copy(x.begin(), x.end(), x_trial_.begin());
+    if (secant->correct(x_trial_, r_, constrained, dot)) {
+      system.residual(x_trial_, r_trial_);
+      const double g = norm(r_trial_, constrained);
+      if (std::isfinite(g) && g < nrm) {
+        std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
+        std::swap(r_, r_trial_);
+        nrm = g;
+        report.residuals[0] = g;
+        report.secant = true;
+      }
+    }
+  }
+  if (secant) {
+    x_start_.assign(x.begin(), x.end());
+    r_start_.assign(r_.begin(), r_.end());
   }
   int since_factorization = 0;
   for (int k = 0;; ++k) {
@@ -486,6 +519,13 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
     report.residuals.push_back(nrm);
   }
   report.final_residual = nrm;
+  if (secant && report.converged && report.iterations > 0) {
+    for (Index i = 0; i < n; ++i) {
+      x_trial_[i] = x[i] - x_start_[i];
+      r_trial_[i] = r_[i] - r_start_[i];
+    }
+    secant->push(x_trial_, r_trial_, constrained);
+  }
   return report;
 }
 

@@ -19,6 +19,7 @@
 #include "linalg/csr_matrix.hpp"
 #include "parallel/partition.hpp"
 #include "solver/newton.hpp"
+#include "solver/predictor.hpp"
 
 namespace ppm::parallel {
 
@@ -142,6 +143,10 @@ class DistributedNewton {
   /// when its global |R| is below that of x; the tolerance stays relative to |R(x)|.
   solver::NewtonReport solve(DistributedSystem& system, std::span<double> x,
                              std::span<const double> guess);
+  /// The same with solver::Newton's secant memory (its least squares on global inner
+  /// products; the pairs hold local dofs, ghosts consistent).
+  solver::NewtonReport solve(DistributedSystem& system, std::span<double> x,
+                             std::span<const double> guess, solver::SecantMemory* secant);
   void invalidate() { have_factorization_ = false; }
   const solver::NewtonOptions& options() const { return options_; }
   void set_options(const solver::NewtonOptions& o) { options_ = o; }
@@ -157,7 +162,7 @@ class DistributedNewton {
   bool analyzed_ = false;
   bool have_factorization_ = false;
   std::uint64_t factorized_version_ = 0;
-  std::vector<double> r_, dx_, x_trial_, r_trial_;
+  std::vector<double> r_, dx_, x_trial_, r_trial_, x_start_, r_start_;
 };
 
 // Small MPI helpers on PETSC_COMM_WORLD.

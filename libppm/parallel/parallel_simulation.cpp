@@ -238,7 +238,9 @@ struct ParallelSimulation::Impl {
   std::unique_ptr<Halo> halo_u, halo_p;
   std::unique_ptr<DistributedLinearSolver> linear, flow_linear;
   std::unique_ptr<DistributedNewton> newton, flow_newton;
-  solver::Extrapolator u_pred;  // solver.newton.predictor (as the serial runner's)
+  solver::Extrapolator u_pred;    // solver.newton.predictor (as the serial runner's)
+  solver::SecantMemory u_secant;  // solver.newton.secant_memory (as the serial runner's)
+  double u_secant_dt = 0.0;
   std::vector<double> guess_u;
 
   // State at t_n (local arrays, ghosts valid).
@@ -462,6 +464,7 @@ struct ParallelSimulation::Impl {
       no.line_search = s.solver.line_search;
       newton = std::make_unique<DistributedNewton>(no, *map_u, *halo_u, *linear);
       u_pred = solver::Extrapolator(simulation::predictor_order(s.solver.predictor));
+      u_secant = solver::SecantMemory(s.solver.secant_memory);
     }
     if (fluid) setup_flow(threads, fo);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, fo);
@@ -1444,10 +1447,13 @@ struct ParallelSimulation::Impl {
     if (u_pred.size() == 0) u_pred.push(t, u);
     guess_u.resize(u.size());
     const bool predicted = u_pred.predict(t1, guess_u);  // as the serial runner
+    if (inertia && dt != u_secant_dt) u_secant.clear();
+    u_secant_dt = dt;
     for (int pass = 0;; ++pass) {
       auto nr = newton->solve(
           *system, x,
-          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>());
+          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>(),
+          pass == 0 ? &u_secant : nullptr);
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
       rep.linear_iterations += nr.linear_iterations;
@@ -1560,6 +1566,7 @@ struct ParallelSimulation::Impl {
     f_ext_n = f_ext;
     t = t1;
     if (fracture && new_total > 0) {
+      u_secant.clear();  // a new operator (as the serial runner)
       mech->update_bonds(broken);
       system->bump_version();
       update_fragments();
@@ -1689,6 +1696,11 @@ struct ParallelSimulation::Impl {
         c.reals["predictor_u_" + std::to_string(k)] = gather(u_pred.state(k), dim);
       }
       c.reals["predictor_u_times"] = times;
+      c.reals["secant_u_dt"] = {u_secant_dt};
+      for (int k = 0; k < u_secant.size(); ++k) {
+        c.reals["secant_u_s_" + std::to_string(k)] = gather(u_secant.s(k), dim);
+        c.reals["secant_u_y_" + std::to_string(k)] = gather(u_secant.y(k), dim);
+      }
     }
     c.reals["v"] = gather(v, dim);
     c.reals["a"] = gather(a, dim);
@@ -1778,6 +1790,18 @@ struct ParallelSimulation::Impl {
         points(key.c_str(), state, dim);
         u_pred.push(pt->second[k], state);
       }
+    }
+    u_secant.clear();
+    if (const auto d = c.reals.find("secant_u_dt"); d != c.reals.end() && d->second.size() == 1)
+      u_secant_dt = d->second[0];
+    for (int k = 0;; ++k) {
+      const std::string ks = "secant_u_s_" + std::to_string(k);
+      const std::string ky = "secant_u_y_" + std::to_string(k);
+      if (!c.reals.count(ks) || !c.reals.count(ky)) break;
+      std::vector<double> sk, yk;
+      points(ks.c_str(), sk, dim);
+      points(ky.c_str(), yk, dim);
+      u_secant.push(sk, yk, std::vector<std::uint8_t>(sk.size(), 0));
     }
     points("v", v, dim);
     points("a", a, dim);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -253,6 +254,11 @@ struct Simulation::Impl {
   // no iteration there and leave the water balance at the tolerance instead of below it.)
   solver::Extrapolator u_pred;
   std::vector<double> guess_u;
+  // The mechanical Newton's secant memory (solver/predictor.hpp): pairs of the first
+  // solves of earlier steps, cleared when bonds break (and, with inertia, when dt changes:
+  // the Jacobian holds the mass over dt^2); checkpointed.
+  solver::SecantMemory u_secant;
+  double u_secant_dt = 0.0;
   bool inertia = false;
   bool fracture = false;
   bool rigid = false;  // flow only on a rigid skeleton: no displacement unknowns (design §7)
@@ -302,6 +308,20 @@ struct Simulation::Impl {
   std::vector<std::uint8_t> anchored, detached;
   Index detached_count = 0;
   StepReport last;
+  RunSummary::Phases phases;  // wall time per part of the steps (RunSummary::phases)
+  /// Adds the seconds of its scope to a phase; phases nested in another (bonds inside the
+  /// acceptance) are subtracted from it by describe().
+  class PhaseTimer {
+   public:
+    explicit PhaseTimer(double& sum) : sum_(sum), t0_(Clock::now()) {}
+    ~PhaseTimer() { sum_ += std::chrono::duration<double>(Clock::now() - t0_).count(); }
+    PhaseTimer(const PhaseTimer&) = delete;
+    PhaseTimer& operator=(const PhaseTimer&) = delete;
+
+   private:
+    double& sum_;
+    Clock::time_point t0_;
+  };
 
   // Step scratch (sized once; assign() keeps the capacity).
   std::vector<double> x, f_ext, r, pair_new, w_trial;
@@ -539,8 +559,11 @@ struct Simulation::Impl {
     switch (s.solver.linear) {
       case io::LinearSolverChoice::automatic:
         lo.kind = pcg                    ? linalg::LinearSolverKind::pcg_bond
-                  : coupled_nonsymmetric ? linalg::LinearSolverKind::umfpack
+                  : coupled_nonsymmetric ? linalg::LinearSolverKind::cholmod_symmetric
                                          : linalg::LinearSolverKind::cholmod;
+        break;
+      case io::LinearSolverChoice::cholmod_symmetric:
+        lo.kind = linalg::LinearSolverKind::cholmod_symmetric;
         break;
       case io::LinearSolverChoice::cholmod:
         lo.kind = linalg::LinearSolverKind::cholmod;
@@ -596,6 +619,7 @@ struct Simulation::Impl {
     no.matrix_free = s.solver.matrix_free;
     newton = std::make_unique<solver::Newton>(no, *linear);
     u_pred = solver::Extrapolator(predictor_order(s.solver.predictor));
+    u_secant = solver::SecantMemory(s.solver.secant_memory);
 
     if (fluid) setup_flow(threads, mo.family);
     if (fluid && s.physics.fracture_flow) setup_fracture_flow(threads, mo.family);
@@ -1067,7 +1091,10 @@ struct Simulation::Impl {
       const Index nf = ff->num_fracture_points();
       std::copy_n(fx.begin(), n_points, p_new.begin());
       pf_new.assign(fx.begin() + n_points, fx.end());
-      ff->residual(*flow, fx, fs, fstep_of(), fx_r);
+      {  // the converged residual: the flow Newton's last, at fx
+        const auto rn = flow_newton->last_residual();
+        fx_r.assign(rn.begin(), rn.end());
+      }
       std::copy_n(fx_r.begin(), n_points, flow_r.begin());
       const auto& cons = flow_system->constrained();
       for (Index f = 0; f < nf; ++f) {
@@ -1078,7 +1105,8 @@ struct Simulation::Impl {
       m1_fracture = ff->fracture_water_mass(pf_new);
       fracture_mass_new = m1_fracture;
     } else {
-      flow->residual(p_new, fs, flow_r);
+      const auto rn = flow_newton->last_residual();
+      std::copy(rn.begin(), rn.end(), flow_r.begin());
     }
     for (Index i = 0; i < n_points; ++i) {
       lag_new[i] = comp[i] * (p_new[i] - p_tilde[i]);
@@ -1272,6 +1300,7 @@ struct Simulation::Impl {
     if (fluid) {
       // A non-positive storage (porosity driven to zero by a runaway step) rejects the
       // step, so the controller cuts it back instead of aborting the run.
+      PhaseTimer pt(phases.flow_predictor);
       try {
         begin_flow_step(dt, t1);
       } catch (const NumericalError& e) {
@@ -1304,12 +1333,16 @@ struct Simulation::Impl {
     if (u_pred.size() == 0) u_pred.push(t, u);
     guess_u.resize(n_dofs);
     const bool predicted = u_pred.predict(t1, guess_u);
+    if (inertia && dt != u_secant_dt) u_secant.clear();
+    u_secant_dt = dt;
+    auto t_mech = Clock::now();
     for (int pass = 0;; ++pass) {
       // The first pass (and its explicit-load retry) from the predictor; re-solves after
       // bonds broke from the last pass.
       auto nr = newton->solve(
           *system, x,
-          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>());
+          pass == 0 && predicted ? std::span<const double>(guess_u) : std::span<const double>(),
+          pass == 0 ? &u_secant : nullptr);
       if (r0_step == 0.0) r0_step = nr.initial_residual;
       rep.newton_iterations += nr.iterations;
       rep.factorizations += nr.factorizations;
@@ -1351,10 +1384,13 @@ struct Simulation::Impl {
           for (double rr : nr.residuals) os << " " << rr;
           *why = os.str();
         }
+        phases.mechanics += seconds_since(t_mech);
         revert_bonds();
         return false;
       }
       if (!fracture) break;
+      phases.mechanics += seconds_since(t_mech);
+      PhaseTimer pt(phases.bonds);
       const Index n_new = break_bonds();
       new_total += n_new;
       if (n_new > 0 && dt > adapt_dt_limit) {
@@ -1368,7 +1404,10 @@ struct Simulation::Impl {
         revert_bonds();
         return false;
       }
-      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) break;
+      if (n_new == 0 || !staggered || pass + 1 >= scene.time.max_staggered) {
+        t_mech = Clock::now();
+        break;
+      }
       rep.staggered_solves++;
       mech->update_bonds(broken);
       // A fragment cut off by this pass carries no water load in the next (held in place
@@ -1376,8 +1415,11 @@ struct Simulation::Impl {
       mech->set_detached_points(find_detached());
       update_preconditioner();
       system->bump_version();
+      t_mech = Clock::now();
     }
+    phases.mechanics += seconds_since(t_mech);
     if (fluid) {
+      PhaseTimer pt(phases.flow);
       // Flow stage on the updated configuration and bonds (Algorithm 1, lines 18-31).
       water_fn(x);  // Delta eps_v and p~ at the converged displacement
       // The fracture set and bonds may grow below: later residuals (reactions) keep the
@@ -1404,9 +1446,24 @@ struct Simulation::Impl {
         return false;
       }
     }
-    if (fracture) commit_bonds();
-    // Accept the step: reactions and energies from the converged residual.
-    system->residual(x, r);
+    if (fracture) {
+      PhaseTimer pt(phases.bonds);
+      commit_bonds();
+    }
+    const auto t_accept = Clock::now();
+    // Accept the step: reactions and energies from the converged residual. Without the
+    // fixed-stress iteration (whose passes move the water load after the last mechanical
+    // solve) that is the last mechanical solve's, evaluated at x with this very water load
+    // (the flow stage's water_fn(x) recomputes the same p~; the fracture load is frozen):
+    // a recomputation agrees with it to round-off (example 3's smoke run: 1e-16 of the
+    // largest entry, free rows only), one residual per step saved.
+    if (split != io::SplitScheme::fixed_stress || !fluid) {
+      const auto rn = newton->last_residual();
+      PPM_ASSERT(static_cast<Index>(rn.size()) == n_dofs);
+      std::copy(rn.begin(), rn.end(), r.begin());
+    } else {
+      system->residual(x, r);
+    }
     double dw = 0.0;
     const auto& cons = system->constrained();
     for (Index i = 0; i < n_dofs; ++i) {
@@ -1443,7 +1500,10 @@ struct Simulation::Impl {
     }
     f_ext_n = f_ext;
     t = t1;
+    phases.accept += seconds_since(t_accept);
     if (fracture && new_total > 0) {
+      PhaseTimer pt(phases.bonds);
+      u_secant.clear();  // a new operator: the earlier corrections no longer fit it
       mech->update_bonds(broken);
       update_preconditioner();
       system->bump_version();
@@ -1812,6 +1872,11 @@ struct Simulation::Impl {
     // The kept factorizations (Krylov reuse: the iterates depend on them), so that a
     // restarted run refactorizes the same matrices and continues bitwise.
     put_predictor(c, "predictor_u", u_pred);
+    c.reals["secant_u_dt"] = {u_secant_dt};
+    for (int k = 0; k < u_secant.size(); ++k) {
+      c.reals["secant_u_s_" + std::to_string(k)] = u_secant.s(k);
+      c.reals["secant_u_y_" + std::to_string(k)] = u_secant.y(k);
+    }
     put_newton(c, "newton_mech", *newton, system->jacobian_version());
     if (fluid) put_newton(c, "newton_flow", *flow_newton, flow_system->jacobian_version());
     return c;
@@ -1982,6 +2047,19 @@ struct Simulation::Impl {
     update_fragments();
     update_mass();  // from the restored p, eps_v (before the Newton state sets the version)
     get_predictor(c, "predictor_u", u_pred);
+    u_secant.clear();
+    if (const auto d = c.reals.find("secant_u_dt"); d != c.reals.end() && d->second.size() == 1)
+      u_secant_dt = d->second[0];
+    const std::vector<std::uint8_t> none(static_cast<std::size_t>(n_dofs), 0);
+    for (int k = 0;; ++k) {
+      const auto sk = c.reals.find("secant_u_s_" + std::to_string(k));
+      const auto yk = c.reals.find("secant_u_y_" + std::to_string(k));
+      if (sk == c.reals.end() || yk == c.reals.end()) break;
+      if (static_cast<Index>(sk->second.size()) != n_dofs || yk->second.size() != sk->second.size())
+        throw InputError(file, "/checkpoint/secant_u_s_" + std::to_string(k) +
+                                   ": not a displacement vector of this model");
+      u_secant.push(sk->second, yk->second, none);
+    }
     if (rigid || !get_newton(c, "newton_mech", *newton, *system)) {
       system->bump_version();
       newton->invalidate();
@@ -2388,6 +2466,7 @@ RunSummary Simulation::run(const RunOptions& options) {
     summary.newton_iterations += rep.newton_iterations;
     summary.factorizations += rep.factorizations;
     summary.linear_iterations += rep.linear_iterations;
+    const auto t_output = Clock::now();
     // History row.
     auto push = [&](const char* name, double value) { history.scalars[name].push_back(value); };
     push("time", s.t);
@@ -2420,6 +2499,7 @@ RunSummary Simulation::run(const RunOptions& options) {
     }
     obs.on_step(rep, t_end);
     if (on_grid && (s.step % scene.output.every == 0 || s.step == n_steps)) write_output(s.step);
+    s.phases.output += seconds_since(t_output);
     // Grow back toward the nominal step after two successes at a cut-back level.
     if (level > 0 && ++successes_at_level >= 2) {
       --level;
@@ -2436,8 +2516,10 @@ RunSummary Simulation::run(const RunOptions& options) {
     if (s.step < n_steps && on_grid &&
         ((scene.output.checkpoint_every > 0 && s.step % scene.output.checkpoint_every == 0) ||
          (scene.output.checkpoint_minutes > 0 &&
-          seconds_since(last_checkpoint) >= 60.0 * scene.output.checkpoint_minutes)))
+          seconds_since(last_checkpoint) >= 60.0 * scene.output.checkpoint_minutes))) {
+      Impl::PhaseTimer pt(s.phases.output);
       checkpoint("periodic");
+    }
   }
   if (writer) writer->close(history);
   summary.end_time = s.t;
@@ -2448,9 +2530,24 @@ RunSummary Simulation::run(const RunOptions& options) {
   summary.stored_energy = s.e_stored;
   summary.kinetic_energy = s.e_kin;
   summary.dissipated_energy = s.d_total;
+  summary.phases = s.phases;
   if (s.newton) summary.mechanics_times = s.newton->times();
   if (s.flow_newton) summary.flow_times = s.flow_newton->times();
   return summary;
+}
+
+std::string RunSummary::Phases::describe(double wall) const {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(2);
+  auto item = [&](const char* name, double v) { os << name << " " << v << " s, "; };
+  if (flow_predictor > 0.0) item("flow predictor", flow_predictor);
+  item("mechanical stage", mechanics);
+  if (bonds > 0.0) item("bond checks", bonds);
+  if (flow > 0.0) item("flow stage", flow);
+  item("acceptance", accept);
+  item("output", output);
+  os << "rest " << wall - (flow_predictor + mechanics + bonds + flow + accept + output) << " s";
+  return os.str();
 }
 
 }  // namespace ppm::simulation

@@ -108,6 +108,17 @@ struct RunSummary {
   double dissipated_energy = 0.0;
   /// Where the stages' Newton time went (residuals, tangents, factorizations, solves).
   solver::NewtonTimes mechanics_times, flow_times;
+  /// Wall seconds of each part of the accepted and rejected steps (the two stages include
+  /// their Newton times above) and of the output: what a step costs around its solves.
+  struct Phases {
+    double flow_predictor = 0.0;  ///< the undrained predictor's coefficients (begin of step)
+    double mechanics = 0.0;       ///< the mechanical stage (Newton, re-solves after breakage)
+    double bonds = 0.0;           ///< bond checks, commits, fragments, preconditioner updates
+    double flow = 0.0;            ///< the flow stage (p~ at the converged u, Newton, coupling)
+    double accept = 0.0;          ///< reactions, energies, water mass of an accepted step
+    double output = 0.0;          ///< history rows, results and checkpoints
+    std::string describe(double wall) const;
+  } phases;
 };
 
 /// Unknown counts and active stages (design §7), for the log and the tests.

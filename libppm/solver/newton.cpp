@@ -153,6 +153,11 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x) {
 
 NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
                            std::span<const double> guess) {
+  return solve(system, x, guess, nullptr);
+}
+
+NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
+                           std::span<const double> guess, SecantMemory* secant) {
   const Index n = system.size();
   const auto constrained = system.constrained();
   r_.assign(n, 0.0);
@@ -195,6 +200,27 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       report.predicted = true;
     }
   }
+  if (secant && secant->size() > 0 && std::isfinite(norm) && norm > target) {
+    std::copy(x.begin(), x.end(), x_trial_.begin());
+    if (secant->correct(x_trial_, r_, constrained)) {
+      {
+        Timed tm(times_.residual, times_.residuals);
+        system.residual(x_trial_, r_trial_);
+      }
+      const double g = free_norm(r_trial_, constrained);
+      if (std::isfinite(g) && g < norm) {
+        std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
+        std::swap(r_, r_trial_);
+        norm = g;
+        report.residuals[0] = g;
+        report.secant = true;
+      }
+    }
+  }
+  if (secant) {
+    x_start_.assign(x.begin(), x.end());
+    r_start_.assign(r_.begin(), r_.end());
+  }
   int since_factorization = 0;
 
   for (int k = 0;; ++k) {
@@ -220,7 +246,12 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
     // Which solve: (1) the kept factorization is the exact Jacobian -> direct solve;
     // (2) krylov reuse -> assemble, GMRES preconditioned by the kept factorization;
     // (3) otherwise, or when GMRES fails -> assemble, refactorize, direct solve.
-    const bool approximate = system.jacobian_is_approximate() && system.has_jacobian_product();
+    // Approximate factorizations (never a direct solve, every solve GMRES): the system's
+    // preconditioner matrix (with its exact product), or a solver that factorizes only a
+    // matrix near the one assembled (cholmod_symmetric; GMRES on the assembled one).
+    const bool inexact_solver = !linear_.factors_exactly();
+    const bool approximate =
+        (system.jacobian_is_approximate() && system.has_jacobian_product()) || inexact_solver;
     const bool depends = system.jacobian_depends_on_x() || approximate;
     const bool forced =
         options_.refactorize_every > 0 && since_factorization >= options_.refactorize_every;
@@ -382,10 +413,16 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
           // The factorization preconditions GMRES on the exact product at x.
           long calls = 0;
           Timed tm(times_.krylov, calls);
-          system.linearize(x);
-          x_fd_.resize(n);
-          const auto kr = gmres_.solve(jv_exact, linear_, r_trial_, dx_, eta,
-                                       std::max(1, options_.krylov_max_iterations));
+          const int max_it = std::max(1, options_.krylov_max_iterations);
+          linalg::KrylovResult kr;
+          if (inexact_solver && !system.jacobian_is_approximate()) {
+            // The assembled Jacobian is exact at x (factorize leaves it as it was).
+            kr = gmres_.solve(jacobian_, linear_, r_trial_, dx_, eta, max_it);
+          } else {
+            system.linearize(x);
+            x_fd_.resize(n);
+            kr = gmres_.solve(jv_exact, linear_, r_trial_, dx_, eta, max_it);
+          }
           report.linear_iterations += kr.iterations;
           times_.krylov_iterations += kr.iterations;
           krylov_first_ = std::max(1, kr.iterations);
@@ -432,6 +469,13 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
     report.residuals.push_back(norm);
   }
   report.final_residual = norm;
+  if (secant && report.converged && report.iterations > 0) {
+    for (Index i = 0; i < n; ++i) {
+      x_trial_[i] = x[i] - x_start_[i];
+      r_trial_[i] = r_[i] - r_start_[i];
+    }
+    secant->push(x_trial_, r_trial_, constrained);
+  }
   return report;
 }
 

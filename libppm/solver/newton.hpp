@@ -11,6 +11,7 @@
 #include "linalg/csr_matrix.hpp"
 #include "linalg/krylov.hpp"
 #include "linalg/linear_solver.hpp"
+#include "solver/predictor.hpp"
 
 namespace ppm::solver {
 
@@ -114,6 +115,7 @@ struct NewtonReport {
   double final_residual = 0.0;
   bool roundoff = false;          ///< converged by NewtonOptions::roundoff_rtol
   bool predicted = false;         ///< started from the guess (residuals[0] is |R(guess)|)
+  bool secant = false;            ///< the start was moved by the secant memory's correction
   std::vector<double> residuals;  ///< |R_k| per iteration, k = 0 first
   std::string failure;            ///< why it failed (empty when converged)
   Index worst_dof = -1;           ///< dof with the largest |R| (or the first NaN) at failure
@@ -172,6 +174,11 @@ class Newton {
   /// tolerance stays relative to |R(x)|, and Newton starts from the guess (its constrained
   /// entries replaced by x's) only when |R(guess)| < |R(x)|. An empty guess is solve(x).
   NewtonReport solve(NonlinearSystem& system, std::span<double> x, std::span<const double> guess);
+  /// The same, and with a secant memory (solver/predictor.hpp): the start is then moved by
+  /// the memory's least-squares correction when that lowers |R| further, and a converged
+  /// solve adds its pair (x_end - x_start, R(x_end) - R(x_start)) to it.
+  NewtonReport solve(NonlinearSystem& system, std::span<double> x, std::span<const double> guess,
+                     SecantMemory* secant);
 
   /// Forget the current factorization (next solve refactorizes), e.g. at checkpoints.
   void invalidate() {
@@ -186,6 +193,9 @@ class Newton {
   /// empty state is invalidate(). ppm::NumericalError if the values do not fit.
   void restore(NonlinearSystem& system, const NewtonState& state);
   const NewtonOptions& options() const { return options_; }
+  /// R at the last solve's final x, every row (the constrained ones hold the reactions):
+  /// the caller's system state unchanged, it is what system.residual(x) would give again.
+  std::span<const double> last_residual() const { return r_; }
   /// Wall time by kind since construction (plus what add_times() carried over).
   const NewtonTimes& times() const { return times_; }
   /// Carry a replaced Newton's times over (a fresh Newton for a new pattern).
@@ -215,7 +225,8 @@ class Newton {
   linalg::PreconditionedGmres gmres_;
   NewtonTimes times_;
   std::vector<double> r_, dx_, x_trial_, r_trial_;
-  std::vector<double> x_fd_, r_fd_;  // the matrix-free product's perturbed state and residual
+  std::vector<double> x_fd_, r_fd_;        // the matrix-free product's perturbed state and residual
+  std::vector<double> x_start_, r_start_;  // the start of a solve with a secant memory
 };
 
 /// Euclidean norm over unconstrained dofs; NaN if any entry is not finite.

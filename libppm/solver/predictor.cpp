@@ -1,6 +1,7 @@
 #include "solver/predictor.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/error.hpp"
 
@@ -37,6 +38,83 @@ bool Extrapolator::predict(double t, std::span<double> out) const {
     double s = 0.0;
     for (int i = 0; i < k; ++i) s += w[i] * (*xk[i])[q];
     out[q] = s;
+  }
+  return true;
+}
+
+void SecantMemory::push(std::span<const double> s, std::span<const double> y,
+                        std::span<const std::uint8_t> constrained) {
+  if (capacity_ == 0) return;
+  PPM_ASSERT(s.size() == y.size() && s.size() == constrained.size());
+  if (!s_.empty() && s_.front().size() != s.size()) clear();
+  std::vector<double> sv(s.size()), yv(y.size());
+  double sn = 0.0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (constrained[i]) continue;
+    sv[i] = s[i];
+    yv[i] = y[i];
+    sn += s[i] * s[i];
+  }
+  if (!(sn > 0.0) || !std::isfinite(sn)) return;  // nothing moved: no information
+  if (static_cast<int>(s_.size()) == capacity_) {
+    s_.erase(s_.begin());
+    y_.erase(y_.begin());
+  }
+  s_.push_back(std::move(sv));
+  y_.push_back(std::move(yv));
+}
+
+bool SecantMemory::correct(std::span<double> x, std::span<const double> r,
+                           std::span<const std::uint8_t> constrained, const Dot& dot) const {
+  const int k = size();
+  if (k == 0) return false;
+  const std::size_t n = x.size();
+  if (s_.front().size() != n || r.size() != n || constrained.size() != n) return false;
+  auto inner = [&](std::span<const double> a, std::span<const double> b) {
+    if (dot) return dot(a, b);
+    double d = 0.0;
+    for (std::size_t p = 0; p < n; ++p)
+      if (!constrained[p]) d += a[p] * b[p];
+    return d;
+  };
+  // Modified Gram-Schmidt on the y_j: Y = Q R, c = -R^-1 Q^T r; a y_j nearly in the span
+  // of the earlier ones is dropped.
+  std::vector<std::vector<double>> q;
+  std::vector<int> used;
+  std::vector<double> rr(static_cast<std::size_t>(k * k), 0.0);  // R, column-major k x k
+  for (int j = 0; j < k; ++j) {
+    std::vector<double> v = y_[static_cast<std::size_t>(j)];
+    const double norm0 = std::sqrt(inner(v, v));
+    if (!(norm0 > 0.0) || !std::isfinite(norm0)) continue;
+    const int col = static_cast<int>(used.size());
+    for (int i = 0; i < col; ++i) {
+      const auto& qi = q[static_cast<std::size_t>(i)];
+      const double d = inner(qi, v);
+      rr[static_cast<std::size_t>(col * k + i)] = d;
+      for (std::size_t p = 0; p < n; ++p) v[p] -= d * qi[p];
+    }
+    const double norm = std::sqrt(inner(v, v));
+    if (!(norm > 1e-8 * norm0)) continue;
+    for (double& e : v) e /= norm;
+    rr[static_cast<std::size_t>(col * k + col)] = norm;
+    q.push_back(std::move(v));
+    used.push_back(j);
+  }
+  const int m = static_cast<int>(used.size());
+  if (m == 0) return false;
+  std::vector<double> c(static_cast<std::size_t>(m));
+  for (int i = m - 1; i >= 0; --i) {  // R c = -Q^T r
+    double t = -inner(q[static_cast<std::size_t>(i)], r);
+    for (int j = i + 1; j < m; ++j)
+      t -= rr[static_cast<std::size_t>(j * k + i)] * c[static_cast<std::size_t>(j)];
+    c[static_cast<std::size_t>(i)] = t / rr[static_cast<std::size_t>(i * k + i)];
+  }
+  for (double ci : c)
+    if (!std::isfinite(ci)) return false;
+  for (int i = 0; i < m; ++i) {
+    const auto& sv = s_[static_cast<std::size_t>(used[static_cast<std::size_t>(i)])];
+    const double ci = c[static_cast<std::size_t>(i)];
+    for (std::size_t p = 0; p < n; ++p) x[p] += ci * sv[p];
   }
   return true;
 }

@@ -5,6 +5,8 @@
 // residual is smaller than that of the plain start.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -36,6 +38,47 @@ class Extrapolator {
   int head_ = 2;  // slot of the newest state
   double t_[3] = {0, 0, 0};
   std::vector<double> x_[3];
+};
+
+/// Secant memory of a sequence of similar nonlinear solves (the time steps of one stage):
+/// pairs (s_j, y_j) with s_j = x_end - x_start of an earlier converged solve and y_j =
+/// R(x_end) - R(x_start) ~ J s_j, both free of cost (Newton has the two residuals). Under
+/// smooth loading the error of the polynomial predictor changes slowly from step to step,
+/// so the span of the last few corrections s_j holds most of the next one: correct()
+/// moves a start x by S c with c = argmin |R(x) + Y c| (a multisecant least-squares step,
+/// no linear solve), and Newton keeps the result only when its residual is smaller
+/// (docs/numerics.md, "Predictor"). The pairs stay valid while the Jacobian changes
+/// little: the owner clears them when it jumps (bonds broke, a new step size in a stage
+/// whose Jacobian holds 1/dt).
+class SecantMemory {
+ public:
+  explicit SecantMemory(int capacity = 0) : capacity_(capacity < 0 ? 0 : capacity) {}
+  int capacity() const { return capacity_; }
+  int size() const { return static_cast<int>(s_.size()); }
+  void clear() {
+    s_.clear();
+    y_.clear();
+  }
+  /// Adds a pair (copied; the oldest goes beyond the capacity). Entries flagged in
+  /// `constrained` are stored as zero. Pairs of a different length clear the memory first.
+  void push(std::span<const double> s, std::span<const double> y,
+            std::span<const std::uint8_t> constrained);
+  /// x += S c, c = argmin |r + Y c| over the unconstrained entries (pairs whose y adds
+  /// less than 1e-8 of its norm to the span of the others are skipped). False (x
+  /// untouched) when there is nothing to correct with.
+  /// `dot` (when given) is the inner product the least squares use, for distributed
+  /// vectors: the sum over the owned, unconstrained entries of every rank; by default the
+  /// sum over the unconstrained entries.
+  using Dot = std::function<double(std::span<const double>, std::span<const double>)>;
+  bool correct(std::span<double> x, std::span<const double> r,
+               std::span<const std::uint8_t> constrained, const Dot& dot = {}) const;
+  /// For checkpoints: pair k, oldest first.
+  const std::vector<double>& s(int k) const { return s_[static_cast<std::size_t>(k)]; }
+  const std::vector<double>& y(int k) const { return y_[static_cast<std::size_t>(k)]; }
+
+ private:
+  int capacity_;
+  std::vector<std::vector<double>> s_, y_;
 };
 
 }  // namespace ppm::solver

@@ -264,7 +264,19 @@ json tangent(int dim, int n, int threads) {
   std::vector<double> b(k.rows, 1.0), x(k.rows);
   const double solve_s = time_min([&] { solver->solve(b, x); }, 10);
   const auto& st = solver->stats();
+  // The same matrix under UMFPACK (the solver of a non-symmetric coupled tangent): one
+  // application of the factor without refinement, as GMRES uses it.
+  o.kind = ppm::linalg::LinearSolverKind::umfpack;
+  auto lu = ppm::linalg::make_linear_solver(o);
+  lu->analyze(k);
+  lu->factorize(k);
+  const double lu_apply_s = time_min([&] { lu->apply_inverse(b, x); }, 10);
+  const auto& su = lu->stats();
   return {{"dim", dim},
+          {"umfpack_factorize_s", su.factorize_seconds},
+          {"umfpack_apply_s", lu_apply_s},
+          {"umfpack_solve_flops", su.solve_flops},
+          {"cholmod_solve_flops", st.solve_flops},
           {"n", n},
           {"points", l->model.points.size()},
           {"threads", threads},

@@ -102,6 +102,8 @@ INSTANTIATE_TEST_SUITE_P(
     Linalg, SpdSolvers,
     testing::Values(Case{LinearSolverKind::cholmod, Preconditioner::ilu, "cholmod", true},
                     Case{LinearSolverKind::umfpack, Preconditioner::ilu, "umfpack", true},
+                    Case{LinearSolverKind::cholmod_symmetric, Preconditioner::ilu,
+                         "cholmod_symmetric", true},
                     Case{LinearSolverKind::cg, Preconditioner::ilu, "cg_ic", false},
                     Case{LinearSolverKind::cg, Preconditioner::jacobi, "cg_jacobi", false},
                     Case{LinearSolverKind::gmres, Preconditioner::ilu, "gmres_ilut", false},
@@ -160,6 +162,70 @@ TEST(Cholmod, MildlyIndefiniteMatrixThrows) {
   EXPECT_THROW(s->factorize(a), NumericalError);
 }
 
+TEST(CholmodSymmetric, FactorsTheSymmetricPartOfANonsymmetricMatrix) {
+  // Convection-diffusion: A = L + C with C skew, so (A + A^T) / 2 is the Laplacian L.
+  const CsrMatrix a = test::grid_operator(30, 1.5);
+  const CsrMatrix lap = test::grid_operator(30);
+  LinearSolverOptions o;
+  o.kind = LinearSolverKind::cholmod_symmetric;
+  auto s = make_linear_solver(o);
+  s->analyze(a);
+  s->factorize(a);
+  EXPECT_FALSE(s->factors_exactly());
+  EXPECT_TRUE(s->is_direct());
+  EXPECT_EQ(s->name(), "cholmod_symmetric");
+  const auto x_ref = test::sin_pattern(a.rows);
+  std::vector<double> b(a.rows), x(a.rows);
+  lap.multiply(x_ref, b);
+  s->apply_inverse(b, x);  // L^-1 (L x*) = x*: it factored L, not A
+  EXPECT_LT(test::relative_error(x, x_ref), 1e-12);
+  a.multiply(x_ref, b);
+  s->solve(b, x);
+  EXPECT_GT(test::relative_error(x, x_ref), 1e-3);  // a preconditioner, not A^-1
+  // A symmetric matrix: exact.
+  s->factorize(lap);
+  EXPECT_TRUE(s->factors_exactly());
+  expect_solves(*s, lap, true);
+  EXPECT_EQ(s->stats().analyses, 1);
+  EXPECT_EQ(s->stats().factorizations, 2);
+}
+
+TEST(CholmodSymmetric, IndefiniteSymmetricPartFallsBackToUmfpackOnA) {
+  // L - 10 I + skew: an indefinite symmetric part, a nonsingular A.
+  const CsrMatrix a = test::grid_operator(10, 40.0, -10.0);
+  LinearSolverOptions o;
+  o.kind = LinearSolverKind::cholmod_symmetric;
+  auto s = make_linear_solver(o);
+  s->analyze(a);
+  s->factorize(a);
+  EXPECT_TRUE(s->factors_exactly());
+  EXPECT_EQ(s->name(), "umfpack");
+  expect_solves(*s, a, true);
+  // It stays with UMFPACK: a symmetric positive definite matrix next is solved too.
+  const CsrMatrix lap = test::grid_operator(10);
+  s->factorize(lap);
+  EXPECT_EQ(s->name(), "umfpack");
+  expect_solves(*s, lap, true);
+  EXPECT_THROW(s->factorize(test::grid_operator(11)), NumericalError);
+}
+
+TEST(CholmodSymmetric, NonsymmetricPatternIsFactorizedByUmfpack) {
+  // [[4 1 0],[0 4 1],[0 0 4]]: entry (0,1) has no mirror.
+  CsrMatrix a;
+  a.rows = 3;
+  a.row_ptr = {0, 2, 4, 5};
+  a.col = {0, 1, 1, 2, 2};
+  a.val = {4, 1, 4, 1, 4};
+  LinearSolverOptions o;
+  o.kind = LinearSolverKind::cholmod_symmetric;
+  auto s = make_linear_solver(o);
+  s->factorize(a);
+  EXPECT_TRUE(s->factors_exactly());
+  std::vector<double> b = {5, 5, 4}, x(3);
+  s->solve(b, x);
+  for (double v : x) EXPECT_NEAR(v, 1.0, 1e-14);
+}
+
 TEST(Umfpack, SingularMatricesThrow) {
   LinearSolverOptions o;
   o.kind = LinearSolverKind::umfpack;
@@ -214,7 +280,8 @@ TEST(Iterative, NonConvergenceNamesIterationsAndResidual) {
 }
 
 TEST(LinearSolver, PatternChangeWithoutAnalyzeIsRejected) {
-  for (auto kind : {LinearSolverKind::cholmod, LinearSolverKind::umfpack, LinearSolverKind::cg}) {
+  for (auto kind : {LinearSolverKind::cholmod, LinearSolverKind::umfpack, LinearSolverKind::cg,
+                    LinearSolverKind::cholmod_symmetric}) {
     LinearSolverOptions o;
     o.kind = kind;
     auto s = make_linear_solver(o);

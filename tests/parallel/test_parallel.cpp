@@ -504,7 +504,8 @@ std::string unsaturated_scene(const std::string& split) {
                                "2.0}\n"
                                "time: {end: 4, step: 1}\n"
                                "solver: {newton: {rtol: 1.0e-12, max_iterations: 30, "
-                               "predictor: none}}\n");  // the nonlinear stage iterates
+                               // the nonlinear stage iterates from its plain start
+                               "predictor: none, secant_memory: 0}}\n");
 }
 
 TEST(Parallel, UnsaturatedCoupledMatchesSerial) {
@@ -911,7 +912,8 @@ TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
   // (Krylov reuse, inexact solves) leaves different sub-tolerance errors: from a step that
   // converged at its predicted state (residual just under the target) the next prediction
   // can land on either side of the target, so the iteration counts would differ. Those
-  // runs do without the predictor; the others compare distributed runs with themselves.
+  // runs do without the predictor (and the secant memory); the others compare distributed
+  // runs with themselves.
   auto scene_text = [](const std::string& load, int iterations, int cutbacks) {
     return test::plate_scene(
         0.02, 0.02, 0.001, "", test::elastic_material("ordinary_elastic"),
@@ -920,7 +922,7 @@ TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
         "  - {set: top, displacement: {x: \"1.0e-7*t\", y: \"" +
             load + "\"}}\ntime: {end: 6, step: 1, max_cutbacks: " + std::to_string(cutbacks) +
             "}\nsolver: {newton: {rtol: 1.0e-10, max_iterations: " + std::to_string(iterations) +
-            (cutbacks > 0 ? ", predictor: none" : "") +
+            (cutbacks > 0 ? ", predictor: none, secant_memory: 0" : "") +
             "}, threads: 1}\noutput: {every: 1, checkpoint_minutes: 0}\n");
   };
   const std::string dir =
@@ -1004,6 +1006,12 @@ TEST(ParallelRestart, NumericalFailureWritesTheLastGoodStateAndRestarts) {
         const auto it = cs.reals.find(name);
         if (it == cs.reals.end()) {
           ADD_FAILURE() << "/checkpoint/" << name << " not in the serial checkpoint";
+        } else if (name.rfind("secant_u_", 0) == 0 && name != "secant_u_dt") {
+          // The secant pairs are differences x_end - x_start of solves that stop within the
+          // tolerance of the target: their relative agreement is the solves' tolerance over
+          // the correction, not round-off. Same count and length (above); values to 10 %.
+          EXPECT_EQ(it->second.size(), v.size()) << "/checkpoint/" << name;
+          EXPECT_LE(rel_diff(it->second, v), 0.1) << "/checkpoint/" << name;
         } else {
           EXPECT_LE(rel_diff(it->second, v), kTol) << "/checkpoint/" << name;
         }

@@ -52,10 +52,13 @@ TEST(Simulation, ExternalWorkEqualsStoredEnergyWithoutBreakage) {
 // and ends in the same state (to the Newton tolerance); a quadratic ramp, which the
 // linear predictor misses and the quadratic one extrapolates exactly from step 3 on.
 TEST(Simulation, PredictorSavesNewtonIterationsAndChangesNothingElse) {
-  auto run = [](const std::string& top, const std::string& predictor, RunSummary* summary) {
+  auto run = [](const std::string& top, const std::string& predictor, RunSummary* summary,
+                int memory = 0) {
     const auto scene = io::parse_scene_text(
         plate_scene(0.06, 0.04, 0.002, "", elastic_material(),
-                    loading(top, 6, 1, "solver: {newton: {predictor: " + predictor + "}}\n")),
+                    loading(top, 6, 1,
+                            "solver: {newton: {predictor: " + predictor +
+                                ", secant_memory: " + std::to_string(memory) + "}}\n")),
         "predictor.yaml");
     const auto model = build_model(scene);
     Simulation sim(scene, model);
@@ -82,6 +85,16 @@ TEST(Simulation, PredictorSavesNewtonIterationsAndChangesNothingElse) {
   run("1.0e-7*t*t", "quadratic", &quadratic);
   EXPECT_EQ(linear.newton_iterations, 6);
   EXPECT_EQ(quadratic.newton_iterations, 2);
+  // solver.newton.secant_memory without a predictor: on the linear ramp every step's
+  // correction is the first one's, which the memory holds from step 2 on (exact secants of
+  // a linear model): one Newton iteration in all, the same state.
+  RunSummary secant;
+  const auto [u2, w2] = run("1.0e-6*t", "none", &secant, 4);
+  EXPECT_EQ(secant.newton_iterations, 1);
+  double d2 = 0.0;
+  for (std::size_t i = 0; i < u0.size(); ++i) d2 = std::max(d2, std::abs(u0[i] - u2[i]));
+  EXPECT_LE(d2, 1e-9 * scale);
+  EXPECT_NEAR(w2, w0, 1e-9 * w0);
 }
 
 TEST(Simulation, NoLoadChangeConvergesInZeroIterations) {

@@ -8,6 +8,7 @@
 
 #include "linalg/linear_solver.hpp"
 #include "solver/newton.hpp"
+#include "solver/predictor.hpp"
 
 namespace ppm::solver {
 namespace {
@@ -30,7 +31,7 @@ class Chain final : public NonlinearSystem {
     ++residual_calls;
     for (Index i = 0; i < n_; ++i) {
       const double left = i > 0 ? x[i - 1] : 0.0, right = i + 1 < n_ ? x[i + 1] : 0.0;
-      r[i] = k_ * (2 * x[i] - left - right) + c_ * x[i] * x[i] * x[i] - f_;
+      r[i] = k_ * (2 * x[i] - left - right) + c_ * x[i] * x[i] * x[i] - f_ + skew * (right - left);
       if (poison_ && i == 3) r[i] = std::numeric_limits<double>::quiet_NaN();
       // A floor (round-off stand-in): noise_ times a function of x that no Newton step
       // can follow (it changes sign over 1e-12 of x).
@@ -42,7 +43,8 @@ class Chain final : public NonlinearSystem {
     const double off = approximate ? 0.5 : 1.0, cubic = approximate ? 0.0 : 3 * c_;
     for (Index i = 0; i < n_; ++i)
       for (Index p = a.row_ptr[i]; p < a.row_ptr[i + 1]; ++p)
-        a.val[p] = a.col[p] == i ? 2 * k_ + cubic * x[i] * x[i] : -off * k_;
+        a.val[p] = a.col[p] == i ? 2 * k_ + cubic * x[i] * x[i]
+                                 : -off * k_ + (a.col[p] > i ? skew : -skew);
   }
   bool jacobian_is_approximate() const override { return approximate; }
   const linalg::CsrMatrix& pattern() const override { return pattern_; }
@@ -53,7 +55,8 @@ class Chain final : public NonlinearSystem {
     ++products;
     for (Index i = 0; i < n_; ++i) {
       const double left = i > 0 ? v[i - 1] : 0.0, right = i + 1 < n_ ? v[i + 1] : 0.0;
-      out[i] = k_ * (2 * v[i] - left - right) + 3 * c_ * x_lin[i] * x_lin[i] * v[i];
+      out[i] = k_ * (2 * v[i] - left - right) + 3 * c_ * x_lin[i] * x_lin[i] * v[i] +
+               skew * (right - left);
     }
   }
   std::uint64_t jacobian_version() const override { return version; }
@@ -65,6 +68,7 @@ class Chain final : public NonlinearSystem {
   int residual_calls = 0;
   bool offer_product = false;
   bool approximate = false;  // with offer_product: jacobian() is only a preconditioner
+  double skew = 0.0;         // + skew (x_{i+1} - x_{i-1}): a non-symmetric Jacobian
   int products = 0;
   std::vector<double> x_lin;
   bool poison_ = false;
@@ -295,6 +299,86 @@ TEST(Newton, ApproximateJacobianPreconditionsGmresOnTheExactProduct) {
   EXPECT_FALSE(bad.converged);
   EXPECT_NE(bad.failure.find("GMRES on the fresh preconditioner"), std::string::npos)
       << bad.failure;
+}
+
+// A solver that factorizes only the symmetric part of a non-symmetric Jacobian
+// (cholmod_symmetric): every solve is GMRES on the assembled Jacobian or its matrix-free
+// product, none direct; the solution and iteration count of exact Newton with UMFPACK.
+TEST(Newton, SymmetricPartFactorizationPreconditionsGmresOnTheJacobian) {
+  for (const bool matrix_free : {false, true}) {
+    Chain sys(40, 1.0, 5.0, 0.7);
+    sys.skew = 0.3;
+    linalg::LinearSolverOptions lo;
+    lo.kind = linalg::LinearSolverKind::cholmod_symmetric;
+    auto lin = linalg::make_linear_solver(lo);
+    NewtonOptions o;
+    o.rtol = 1e-10;
+    o.krylov_budget = 1000;
+    o.matrix_free = matrix_free;
+    Newton newton(o, *lin);
+    std::vector<double> x(40, 0.0);
+    const auto rep = newton.solve(sys, x);
+    ASSERT_TRUE(rep.converged) << rep.failure;
+    EXPECT_FALSE(lin->factors_exactly());
+    EXPECT_EQ(rep.factorizations, 1);
+    EXPECT_EQ(newton.times().solves, 0) << "no direct solve with the symmetric part's factor";
+    EXPECT_EQ(rep.krylov_solves, rep.iterations - 1);
+    EXPECT_GT(rep.linear_iterations, rep.iterations);
+    Chain ref_sys(40, 1.0, 5.0, 0.7);
+    ref_sys.skew = 0.3;
+    linalg::LinearSolverOptions uo;
+    uo.kind = linalg::LinearSolverKind::umfpack;
+    auto lin2 = linalg::make_linear_solver(uo);
+    o.reuse = FactorizationReuse::exact;
+    Newton exact(o, *lin2);
+    std::vector<double> xr(40, 0.0);
+    const auto ref = exact.solve(ref_sys, xr);
+    ASSERT_TRUE(ref.converged);
+    EXPECT_LE(rep.iterations, ref.iterations + 1);
+    for (Index i = 0; i < 40; ++i) EXPECT_NEAR(x[i], xr[i], 1e-8 * std::abs(xr[i]) + 1e-12);
+  }
+}
+
+// A sequence of solves under a load that moves along a fixed shape with a cubic time
+// history (which the quadratic extrapolation of the caller cannot follow exactly): with a
+// secant memory the later steps start at the solution to within the tolerance (no Newton
+// iteration); the solutions agree with those without memory to the tolerance.
+TEST(Newton, SecantMemoryMovesTheStartOntoTheSolutionOfASmoothSequence) {
+  auto run = [](int memory, std::vector<std::vector<double>>& xs, int& iterations,
+                int& secant_starts) {
+    Chain sys(30, 1.0, 0.0, 0.0);  // linear: the secants are exact
+    auto lin = linalg::make_linear_solver(cholmod());
+    NewtonOptions o;
+    o.rtol = 1e-8;
+    Newton newton(o, *lin);
+    SecantMemory mem(memory);
+    Extrapolator pred(2);
+    std::vector<double> x(30, 0.0), guess(30);
+    iterations = secant_starts = 0;
+    for (int step = 1; step <= 12; ++step) {
+      const double t = 0.1 * step;
+      sys.f_ = 1.0 + t * t * t;  // a uniform load with a cubic history
+      const bool predicted = pred.predict(t, guess);
+      const auto rep = newton.solve(
+          sys, x, predicted ? std::span<const double>(guess) : std::span<const double>(), &mem);
+      ASSERT_TRUE(rep.converged) << rep.failure;
+      if (step > 6) iterations += rep.iterations;
+      if (rep.secant) ++secant_starts;
+      pred.push(t, x);
+      xs.push_back(x);
+    }
+  };
+  std::vector<std::vector<double>> with, without;
+  int it_with = 0, it_without = 0, sec_with = 0, sec_without = 0;
+  run(4, with, it_with, sec_with);
+  run(0, without, it_without, sec_without);
+  EXPECT_EQ(sec_without, 0);
+  EXPECT_GT(sec_with, 5);
+  EXPECT_GT(it_without, 4) << "the quadratic predictor alone misses the tolerance";
+  EXPECT_EQ(it_with, 0) << "the secant step lands within the tolerance";
+  for (std::size_t s = 0; s < with.size(); ++s)
+    for (Index i = 0; i < 30; ++i)
+      EXPECT_NEAR(with[s][i], without[s][i], 1e-6 * std::abs(without[s][i]));
 }
 
 TEST(Newton, KrylovReuseSurvivesAJacobianChangeWithoutRefactorizing) {
