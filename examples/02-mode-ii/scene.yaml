@@ -34,7 +34,10 @@ boundary_conditions:
   - {set: bottom, displacement: {x: 0, y: 0}}
   - {set: top, displacement: {x: "1.0e-6*t", y: 0}}
 time: {end: 30, step: 0.02, beta3: 1.0}
-solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: auto}
+# flow_linear: the short-bond conductance preconditioner (docs/numerics.md, "Flow
+# preconditioner"); in 2D the default factorizes the 2 delta flow tangent, which example 1
+# at the paper's size solves 2.6x slower (the flow stage of its first 100 steps).
+solver: {newton: {rtol: 1.0e-6, max_iterations: 25}, linear: auto, flow_linear: conductance}
 output:
   every: 50
   fields: [displacement, pressure, saturation, damage, dissipated_energy, broken,
