@@ -259,6 +259,11 @@ struct Simulation::Impl {
   // the Jacobian holds the mass over dt^2); checkpointed.
   solver::SecantMemory u_secant;
   double u_secant_dt = 0.0;
+  // Reused between the end of an accepted step and the start of the next (no state of
+  // their own: a restored run recomputes them): fbuf = F(u) (begin_flow_step's tr F), and
+  // the bulk water of the committed state [kg] (< 0: not known).
+  bool fbuf_at_u = false;
+  double bulk_mass_n = -1.0, bulk_mass_new = -1.0;
   bool inertia = false;
   bool fracture = false;
   bool rigid = false;  // flow only on a rigid skeleton: no displacement unknowns (design §7)
@@ -965,7 +970,11 @@ struct Simulation::Impl {
       us.pressure_bounds[1] = hi;
     }
     flow->undrained_coefficients(us, base, slope);
-    flow->saturation(p, sat_n);
+    // S(p_n): update_mass() evaluated it at this very p when the last step was accepted.
+    if (sat_mass.size() == static_cast<std::size_t>(n_points))
+      std::copy(sat_mass.begin(), sat_mass.end(), sat_n.begin());
+    else
+      flow->saturation(p, sat_n);
     for (Index i = 0; i < n_points; ++i) {
       comp[i] = split == io::SplitScheme::fixed_stress ? sat_n[i] * sat_n[i] * inv_kp[i] : 0.0;
       if (split == io::SplitScheme::drained || split == io::SplitScheme::fixed_stress) {
@@ -980,7 +989,18 @@ struct Simulation::Impl {
       base[pc.dof] = (*pc.value)(t1, pc.x, pc.y, pc.z);
       slope[pc.dof] = 0.0;
     }
-    trace_f(u, trf_n);
+    // tr F(u_n): the last water load of the accepted step was evaluated at u_n (fbuf holds
+    // its F) unless bonds changed since (fbuf_at_u).
+    if (fbuf_at_u) {
+      for (Index i = 0; i < n_points; ++i) {
+        double tr = 0.0;
+        for (int c = 0; c < dim; ++c) tr += fbuf[(i * dim + c) * dim + c];
+        trf_n[i] = tr;
+      }
+    } else {
+      trace_f(u, trf_n);
+    }
+    fbuf_at_u = false;
     if (ff) {
       // Fracture pressure of the mechanical stage: the predictor (74) (undrained), or
       // p_f,n when the mechanics sees the latest pressure (drained, fixed_stress).
@@ -1059,7 +1079,9 @@ struct Simulation::Impl {
     // with 6.5e-3 m^3 of water, and the water did not balance (by exactly the sum of the
     // residuals). The converged residual is measured against the water's volume instead
     // when that is smaller (NewtonOptions::reference_max).
-    const double m0 = flow->water_mass(p, eps_v) + (ff ? fracture_mass_n : 0.0);
+    // The bulk water at t_n: the accepted step's m1 (the same p and eps_v) when there is one.
+    if (!(bulk_mass_n >= 0.0)) bulk_mass_n = flow->water_mass(p, eps_v);
+    const double m0 = bulk_mass_n + (ff ? fracture_mass_n : 0.0);
     no.reference_max = std::max(std::abs(m0) / rho_w, no.atol);
     flow_newton->set_options(no);
     const auto nr =
@@ -1115,7 +1137,8 @@ struct Simulation::Impl {
     volume_rates(dt);
     std::vector<double> eps1(eps_v);
     for (Index i = 0; i < n_points; ++i) eps1[i] += deps_flow[i];
-    const double m1 = flow->water_mass(p_new, eps1) + m1_fracture;
+    bulk_mass_new = flow->water_mass(p_new, eps1);
+    const double m1 = bulk_mass_new + m1_fracture;
     double supplied = supplied_fracture;
     const auto& cons = flow_system->constrained();
     for (Index i = 0; i < n_points; ++i) {
@@ -1202,6 +1225,7 @@ struct Simulation::Impl {
       pdot[i] = physics::beta3_rate(p_new[i] - p[i], dt, b3, pdot[i]);
       eps_v[i] += deps_flow[i];
     }
+    bulk_mass_n = bulk_mass_new;  // water_mass(p, eps_v) of the state committed here
     lag.swap(lag_new);
     p.swap(p_new);
     vdot.swap(vdot_new);
@@ -1509,6 +1533,9 @@ struct Simulation::Impl {
       system->bump_version();
       update_fragments();
     }
+    // fbuf holds F(u): the flow stage's water_fn(x) (or the fixed-stress acceptance's
+    // residual) was the last water load evaluated, at the accepted x, on these bonds.
+    fbuf_at_u = fluid && !(fracture && new_total > 0);
     e_stored = mech->stored_energy(u);
     rep.detached_points = detached_count;
     rep.new_broken_bonds = new_total;
@@ -1960,6 +1987,8 @@ struct Simulation::Impl {
   }
 
   void restore(const io::CheckpointData& c, const std::string& file) {
+    fbuf_at_u = false;
+    bulk_mass_n = -1.0;
     auto real = [&](const char* name, std::vector<double>& dst) {
       auto it = c.reals.find(name);
       if (it == c.reals.end() || it->second.size() != dst.size())
