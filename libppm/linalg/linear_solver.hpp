@@ -41,6 +41,10 @@ struct LinearSolverOptions {
   double rtol = 1e-10;  ///< iterative solvers: relative residual
   int max_iterations = 2000;
   int threads = 1;  ///< OpenBLAS threads, set process-wide by the direct solvers; < 1: untouched
+  /// CHOLMOD: apply_inverse() (the preconditioner application of GMRES and of the bond
+  /// preconditioner's CG) sweeps a single-precision copy of the supernodal factor on up to
+  /// two threads (threads >= 2); false: CHOLMOD's double solve, as solve() always is.
+  bool single_precision_preconditioner = true;
 };
 
 struct LinearSolveStats {

@@ -60,6 +60,205 @@ void check_square(const CsrMatrix& a, const char* solver) {
     throw NumericalError(std::string(solver) + ": malformed CSR matrix");
 }
 
+// ------------------------------------------------- supernodal sweeps for preconditioning
+
+/// The two triangular sweeps x = P^T L^-T L^-1 P b on a CHOLMOD supernodal factor L L^T =
+/// P A P^T, for preconditioner applications (LinearSolver::apply_inverse): L's values kept
+/// in single precision (half the memory traffic of the bandwidth-bound sweeps; the
+/// preconditioner's relative error ~ sqrt(cond A) 6e-8, which GMRES/CG absorb), the
+/// arithmetic in double, and the supernodal elimination tree split into two groups of
+/// independent subtrees that two threads sweep at once (the separators above them
+/// serially). The grouping depends on the pattern only and the groups' updates of the
+/// separators are summed in group order, so the result is the same with one thread or
+/// two, bit for bit. CHOLMOD's own solve (double, serial sweeps) stays the exact solve().
+class SupernodalSweeps {
+ public:
+  /// From the symbolic structure of a supernodal LL^T factor: the tree and its grouping.
+  void analyze(const cholmod_factor& f) {
+    ns_ = static_cast<Index>(f.nsuper);
+    n_ = static_cast<Index>(f.n);
+    const auto* super = static_cast<const Index*>(f.super);
+    const auto* pi = static_cast<const Index*>(f.pi);
+    const auto* px = static_cast<const Index*>(f.px);
+    const auto* ls = static_cast<const Index*>(f.s);
+    super_.assign(super, super + ns_ + 1);
+    pi_.assign(pi, pi + ns_ + 1);
+    px_.assign(px, px + ns_ + 1);
+    rows_.assign(ls, ls + f.ssize);
+    perm_.assign(static_cast<const Index*>(f.Perm), static_cast<const Index*>(f.Perm) + n_);
+    std::vector<Index> col_super(static_cast<std::size_t>(n_));
+    for (Index s = 0; s < ns_; ++s)
+      for (Index k = super_[s]; k < super_[s + 1]; ++k) col_super[k] = s;
+    // Parent: the supernode of the first row below the diagonal block; children come
+    // before their parent (CHOLMOD's supernodes are postordered).
+    std::vector<Index> parent(static_cast<std::size_t>(ns_), -1);
+    std::vector<double> weight(static_cast<std::size_t>(ns_), 0.0);
+    max_rows_ = 0;
+    for (Index s = 0; s < ns_; ++s) {
+      const Index nscol = super_[s + 1] - super_[s], nsrow = pi_[s + 1] - pi_[s];
+      max_rows_ = std::max(max_rows_, nsrow);
+      weight[s] += static_cast<double>(nsrow) * static_cast<double>(nscol);
+      if (nsrow > nscol) {
+        parent[s] = col_super[rows_[pi_[s] + nscol]];
+        PPM_ASSERT(parent[s] > s);
+        weight[parent[s]] += weight[s];  // subtree weight (children are done first)
+      }
+    }
+    std::vector<std::vector<Index>> children(static_cast<std::size_t>(ns_));
+    std::vector<Index> candidates;
+    for (Index s = 0; s < ns_; ++s) {
+      if (parent[s] >= 0)
+        children[parent[s]].push_back(s);
+      else
+        candidates.push_back(s);
+    }
+    // Split the heaviest subtree (its root goes to the serial top) until the two groups
+    // of subtrees balance within 10 % (greedy: heaviest first to the lighter group).
+    std::vector<std::uint8_t> top(static_cast<std::size_t>(ns_), 0);
+    std::vector<Index> group_of_root;
+    auto assign = [&](double& g0, double& g1) {
+      std::vector<Index> order = candidates;
+      std::stable_sort(order.begin(), order.end(),
+                       [&](Index a, Index b) { return weight[a] > weight[b]; });
+      g0 = g1 = 0.0;
+      group_of_root.assign(static_cast<std::size_t>(ns_), -1);
+      for (Index c : order) {
+        const int g = g0 <= g1 ? 0 : 1;
+        (g == 0 ? g0 : g1) += weight[c];
+        group_of_root[c] = g;
+      }
+    };
+    double g0 = 0.0, g1 = 0.0;
+    for (int round = 0; round < 256; ++round) {
+      assign(g0, g1);
+      if (std::abs(g0 - g1) <= 0.1 * std::max(g0, g1)) break;
+      Index heaviest = -1;
+      for (Index c : candidates)
+        if (heaviest < 0 || weight[c] > weight[heaviest]) heaviest = c;
+      if (heaviest < 0 || children[heaviest].empty()) break;
+      top[heaviest] = 1;
+      candidates.erase(std::find(candidates.begin(), candidates.end(), heaviest));
+      for (Index c : children[heaviest]) candidates.push_back(c);
+    }
+    assign(g0, g1);
+    // Each supernode's group: that of its subtree's root (top supernodes: none).
+    std::vector<int> group(static_cast<std::size_t>(ns_), -1);
+    for (Index s = ns_ - 1; s >= 0; --s) {
+      if (top[s]) continue;
+      group[s] = group_of_root[s] >= 0 ? static_cast<int>(group_of_root[s]) : group[parent[s]];
+    }
+    for (auto& l : lists_) l.clear();
+    top_.clear();
+    for (Index s = 0; s < ns_; ++s) {
+      if (top[s])
+        top_.push_back(s);
+      else
+        lists_[group[s]].push_back(s);
+    }
+    y_.resize(static_cast<std::size_t>(n_));
+    for (auto& v : yg_) v.resize(static_cast<std::size_t>(n_));
+    for (auto& t : tmp_) t.resize(static_cast<std::size_t>(max_rows_));
+    analyzed_ = true;
+  }
+
+  /// The values of a factorization on the analyzed structure, rounded to single precision.
+  void load(const cholmod_factor& f) {
+    const auto* x = static_cast<const double*>(f.x);
+    lx_.resize(f.xsize);
+    for (std::size_t k = 0; k < f.xsize; ++k) lx_[k] = static_cast<float>(x[k]);
+  }
+  bool ready() const { return analyzed_ && !lx_.empty(); }
+  void invalidate() { lx_.clear(); }
+
+  void apply(std::span<const double> b, std::span<double> x, int threads) {
+    for (Index k = 0; k < n_; ++k) y_[k] = b[perm_[k]];
+      // Forward, L y = P b: the groups on private copies (they update separator rows), then
+      // the separators' updates summed in group order, then the top serially.
+#pragma omp parallel for num_threads(threads > 1 ? 2 : 1) schedule(static, 1)
+    for (int g = 0; g < 2; ++g) {
+      auto& yg = yg_[g];
+      std::copy(y_.begin(), y_.end(), yg.begin());
+      for (Index s : lists_[g]) forward(s, yg.data(), tmp_[g].data());
+    }
+    for (int g = 0; g < 2; ++g)
+      for (Index s : lists_[g])
+        for (Index k = super_[s]; k < super_[s + 1]; ++k) y_[k] = yg_[g][k];
+    for (Index s : top_)
+      for (Index k = super_[s]; k < super_[s + 1]; ++k)
+        y_[k] += (yg_[0][k] - y_[k]) + (yg_[1][k] - y_[k]);
+    for (Index s : top_) forward(s, y_.data(), tmp_[0].data());
+    // Backward, L^T z = y: the top first, then the groups (each reads its ancestors'
+    // final values and writes only its own columns).
+    for (auto it = top_.rbegin(); it != top_.rend(); ++it) backward(*it, y_.data(), tmp_[0].data());
+#pragma omp parallel for num_threads(threads > 1 ? 2 : 1) schedule(static, 1)
+    for (int g = 0; g < 2; ++g)
+      for (auto it = lists_[g].rbegin(); it != lists_[g].rend(); ++it)
+        backward(*it, y_.data(), tmp_[g].data());
+    for (Index k = 0; k < n_; ++k) x[perm_[k]] = y_[k];
+  }
+
+ private:
+  // The kernels are compiled for AVX-512 and AVX2 beside the baseline and picked at load
+  // time: the single-to-double conversions and fused multiply-adds of the baseline SSE2
+  // made the sweeps slower than CHOLMOD's BLAS ones (43 against 27 ms on example 1's factor).
+  __attribute__((target_clones("avx512f", "avx2,fma", "default"))) void forward(Index s, double* y,
+                                                                                double* t) const {
+    const Index k1 = super_[s], nscol = super_[s + 1] - k1;
+    const Index nsrow = pi_[s + 1] - pi_[s];
+    const float* l = lx_.data() + px_[s];
+    const Index* rows = rows_.data() + pi_[s];
+    for (Index j = 0; j < nscol; ++j) {  // the diagonal block, column by column
+      const float* c = l + j * nsrow;
+      const double yj = y[k1 + j] / static_cast<double>(c[j]);
+      y[k1 + j] = yj;
+      double* yy = y + k1;
+#pragma omp simd
+      for (Index i = j + 1; i < nscol; ++i) yy[i] -= static_cast<double>(c[i]) * yj;
+    }
+    const Index nb = nsrow - nscol;  // the rows below: t = L21 y1, then scattered
+    if (nb == 0) return;
+    std::fill(t, t + nb, 0.0);
+    for (Index j = 0; j < nscol; ++j) {
+      const float* c = l + j * nsrow + nscol;
+      const double yj = y[k1 + j];
+#pragma omp simd
+      for (Index i = 0; i < nb; ++i) t[i] += static_cast<double>(c[i]) * yj;
+    }
+    for (Index i = 0; i < nb; ++i) y[rows[nscol + i]] -= t[i];
+  }
+  __attribute__((target_clones("avx512f", "avx2,fma", "default"))) void backward(Index s, double* y,
+                                                                                 double* t) const {
+    const Index k1 = super_[s], nscol = super_[s + 1] - k1;
+    const Index nsrow = pi_[s + 1] - pi_[s];
+    const float* l = lx_.data() + px_[s];
+    const Index* rows = rows_.data() + pi_[s];
+    const Index nb = nsrow - nscol;
+    for (Index i = 0; i < nb; ++i) t[i] = y[rows[nscol + i]];
+    for (Index j = 0; j < nscol; ++j) {  // y1 -= L21^T y2
+      const float* c = l + j * nsrow + nscol;
+      double d = 0.0;
+#pragma omp simd reduction(+ : d)
+      for (Index i = 0; i < nb; ++i) d += static_cast<double>(c[i]) * t[i];
+      y[k1 + j] -= d;
+    }
+    for (Index j = nscol - 1; j >= 0; --j) {  // L11^T y1 = y1
+      const float* c = l + j * nsrow;
+      const double* yy = y + k1;
+      double d = 0.0;
+#pragma omp simd reduction(+ : d)
+      for (Index i = j + 1; i < nscol; ++i) d += static_cast<double>(c[i]) * yy[i];
+      y[k1 + j] = (y[k1 + j] - d) / static_cast<double>(c[j]);
+    }
+  }
+
+  Index n_ = 0, ns_ = 0, max_rows_ = 0;
+  std::vector<Index> super_, pi_, px_, rows_, perm_;
+  std::vector<float> lx_;
+  std::vector<Index> lists_[2], top_;  // supernodes of each group, of the serial top
+  std::vector<double> y_, yg_[2], tmp_[2];
+  bool analyzed_ = false;
+};
+
 // ---------------------------------------------------------------------------- CHOLMOD
 
 /// Cholesky A = L L^T of an SPD matrix. A symmetric CSR matrix is its own CSC, so the
@@ -68,7 +267,8 @@ void check_square(const CsrMatrix& a, const char* solver) {
 /// pattern (analyze) and refreshed value by value at factorize through `tri_src_`.
 class CholmodSolver final : public LinearSolver {
  public:
-  explicit CholmodSolver(const LinearSolverOptions& options) {
+  explicit CholmodSolver(const LinearSolverOptions& options)
+      : threads_(options.threads), sweeps_on_(options.single_precision_preconditioner) {
     set_blas_threads(options.threads);
     cholmod_l_start(&common_);
     common_.print = 0;  // the library prints nothing; status is checked instead
@@ -112,6 +312,8 @@ class CholmodSolver final : public LinearSolver {
                            std::to_string(common_.status) + ")");
     ++stats_.analyses;
     factorized_ = false;
+    sweeps_ready_ = false;
+    sweeps_.invalidate();
     stats_.factorization_flops = common_.fl;
     stats_.solve_flops = 4.0 * common_.lnz;
   }
@@ -132,6 +334,27 @@ class CholmodSolver final : public LinearSolver {
       throw NumericalError("cholmod: numeric factorization failed (status " +
                            std::to_string(common_.status) + ")");
     factorized_ = true;
+    sweeps_.invalidate();
+    if (sweeps_on_ && factor_->is_super && factor_->is_ll && factor_->xtype == CHOLMOD_REAL) {
+      if (!sweeps_ready_) {
+        sweeps_.analyze(*factor_);
+        sweeps_ready_ = true;
+      }
+      sweeps_.load(*factor_);
+    }
+  }
+
+  /// The preconditioner application: the single-precision supernodal sweeps (two threads
+  /// when the options ask for them), or CHOLMOD's solve where they do not apply.
+  void apply_inverse(std::span<const double> b, std::span<double> x) override {
+    if (!factorized_ || !sweeps_.ready()) {
+      solve(b, x);
+      return;
+    }
+    detail::ScopedTimer timer(stats_.solve_seconds);
+    if (static_cast<Index>(b.size()) != rows_ || static_cast<Index>(x.size()) != rows_)
+      throw NumericalError("cholmod: right-hand side or solution has the wrong size");
+    sweeps_.apply(b, x, threads_);
   }
 
   void solve(std::span<const double> b, std::span<double> x) override {
@@ -184,6 +407,10 @@ class CholmodSolver final : public LinearSolver {
   Index rows_ = 0, nnz_ = 0;
   bool factorized_ = false;
   LinearSolveStats stats_;
+  int threads_ = 1;
+  bool sweeps_on_ = true;
+  bool sweeps_ready_ = false;  ///< sweeps_ analyzed for the current symbolic factor
+  SupernodalSweeps sweeps_;
 };
 
 // ---------------------------------------------------------------------------- UMFPACK
@@ -389,7 +616,7 @@ class SymmetricPartSolver final : public LinearSolver {
     if (lu_)
       umfpack_.apply_inverse(b, x);
     else
-      cholmod_.solve(b, x);
+      cholmod_.apply_inverse(b, x);
     sync_stats();
   }
   const LinearSolveStats& stats() const override { return stats_; }

@@ -242,8 +242,11 @@ void BondPreconditionedCg::run_pcg(const LinearOperator& apply, std::span<const 
                                    std::span<double> x, double rtol) {
   std::vector<double> rhs(b.begin(), b.end());  // b may alias x
   const int nt = std::max(1, options_.threads);
+  // The bond stiffness only preconditions: its factor's single-precision sweeps on two
+  // threads (LinearSolver::apply_inverse; docs/numerics.md, "Preconditioner sweeps").
   const PcgResult res = preconditioned_cg(
-      apply, [&](std::span<const double> in, std::span<double> out) { factor_->solve(in, out); },
+      apply,
+      [&](std::span<const double> in, std::span<double> out) { factor_->apply_inverse(in, out); },
       rhs, x, rtol, options_.max_iterations, nt);
   stats_.iterations = res.iterations;
   stats_.residual = res.residual;

@@ -263,6 +263,9 @@ json tangent(int dim, int n, int threads) {
   solver->factorize(k);
   std::vector<double> b(k.rows, 1.0), x(k.rows);
   const double solve_s = time_min([&] { solver->solve(b, x); }, 10);
+  // The preconditioner application: single-precision supernodal sweeps (two subtree
+  // groups, threads >= 2 run them at once).
+  const double apply_s = time_min([&] { solver->apply_inverse(b, x); }, 10);
   const auto& st = solver->stats();
   // The same matrix under UMFPACK (the solver of a non-symmetric coupled tangent): one
   // application of the factor without refinement, as GMRES uses it.
@@ -273,6 +276,7 @@ json tangent(int dim, int n, int threads) {
   const double lu_apply_s = time_min([&] { lu->apply_inverse(b, x); }, 10);
   const auto& su = lu->stats();
   return {{"dim", dim},
+          {"cholmod_apply_s", apply_s},
           {"umfpack_factorize_s", su.factorize_seconds},
           {"umfpack_apply_s", lu_apply_s},
           {"umfpack_solve_flops", su.solve_flops},

@@ -162,6 +162,46 @@ TEST(Cholmod, MildlyIndefiniteMatrixThrows) {
   EXPECT_THROW(s->factorize(a), NumericalError);
 }
 
+// CHOLMOD's apply_inverse: the single-precision supernodal sweeps (two groups of subtrees
+// on two threads). Against the exact solve: the error of a preconditioner whose factor is
+// rounded to float (~ sqrt(cond) 6e-8; cond ~ 1.5e3 here); bitwise the same result on one
+// thread and two; CHOLMOD's own solve when switched off.
+TEST(Cholmod, SinglePrecisionSweepsApproximateTheSolveAndDoNotDependOnThreads) {
+  const CsrMatrix a = test::grid_operator(60, 0.0, 0.01);
+  const auto x_ref = test::sin_pattern(a.rows);
+  std::vector<double> b(a.rows);
+  a.multiply(x_ref, b);
+  std::vector<double> x1(a.rows), x2(a.rows), xe(a.rows), xo(a.rows);
+  LinearSolverOptions o;
+  o.kind = LinearSolverKind::cholmod;
+  o.threads = 1;
+  auto s1 = make_linear_solver(o);
+  s1->factorize(a);
+  s1->apply_inverse(b, x1);
+  s1->solve(b, xe);
+  o.threads = 2;
+  auto s2 = make_linear_solver(o);
+  s2->factorize(a);
+  s2->apply_inverse(b, x2);
+  EXPECT_EQ(x1, x2) << "the same with one thread and two";
+  const double err = test::relative_error(x1, xe);
+  EXPECT_LT(err, 1e-5);
+  EXPECT_GT(err, 1e-12) << "single precision: not the double solve";
+  EXPECT_LT(test::relative_error(xe, x_ref), 1e-12);
+  // Refactorized with other values: the sweeps follow.
+  const CsrMatrix shifted = test::grid_operator(60, 0.0, 2.0);
+  s2->factorize(shifted);
+  shifted.multiply(x_ref, b);
+  s2->apply_inverse(b, x2);
+  EXPECT_LT(test::relative_error(x2, x_ref), 1e-5);
+  o.single_precision_preconditioner = false;
+  auto s3 = make_linear_solver(o);
+  s3->factorize(shifted);
+  s3->apply_inverse(b, xo);
+  s3->solve(b, xe);
+  EXPECT_EQ(xo, xe);
+}
+
 TEST(CholmodSymmetric, FactorsTheSymmetricPartOfANonsymmetricMatrix) {
   // Convection-diffusion: A = L + C with C skew, so (A + A^T) / 2 is the Laplacian L.
   const CsrMatrix a = test::grid_operator(30, 1.5);
@@ -177,8 +217,8 @@ TEST(CholmodSymmetric, FactorsTheSymmetricPartOfANonsymmetricMatrix) {
   const auto x_ref = test::sin_pattern(a.rows);
   std::vector<double> b(a.rows), x(a.rows);
   lap.multiply(x_ref, b);
-  s->apply_inverse(b, x);  // L^-1 (L x*) = x*: it factored L, not A
-  EXPECT_LT(test::relative_error(x, x_ref), 1e-12);
+  s->apply_inverse(b, x);  // L^-1 (L x*) = x*: it factored L, not A (single precision)
+  EXPECT_LT(test::relative_error(x, x_ref), 1e-5);
   a.multiply(x_ref, b);
   s->solve(b, x);
   EXPECT_GT(test::relative_error(x, x_ref), 1e-3);  // a preconditioner, not A^-1

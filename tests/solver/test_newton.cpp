@@ -86,9 +86,13 @@ class Chain final : public NonlinearSystem {
   linalg::CsrMatrix pattern_;
 };
 
+// The preconditioner applications in double (CHOLMOD's solve): these tests count GMRES
+// iterations on factorizations that are exact at the start (one application suffices),
+// which the default single-precision sweeps meet only to ~1e-7 per application.
 linalg::LinearSolverOptions cholmod() {
   linalg::LinearSolverOptions o;
   o.kind = linalg::LinearSolverKind::cholmod;
+  o.single_precision_preconditioner = false;
   return o;
 }
 
