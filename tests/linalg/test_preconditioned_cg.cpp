@@ -94,9 +94,22 @@ TEST(PcgBond, PreconditionerEqualToMatrixTakesOneIterationAndMatchesCholmod) {
   std::vector<double> b(a.rows), x(a.rows);
   a.multiply(x_true, b);
   pcg.solve(b, x);
-  EXPECT_EQ(pcg.stats().iterations, 1);
+  // The preconditioner's single-precision sweeps meet rtol 1e-12 in two iterations (each
+  // gains ~1e-7); its exact double solve in one.
+  EXPECT_EQ(pcg.stats().iterations, 2);
   EXPECT_LT(relative_error(x, x_true), 1e-12);
   EXPECT_EQ(pcg.stats().factorizations, 1);
+  {
+    LinearSolverOptions od = o;
+    od.single_precision_preconditioner = false;
+    BondPreconditionedCg exact(od);
+    exact.set_preconditioner_matrix(a);
+    exact.factorize(a);
+    std::vector<double> xd(a.rows);
+    exact.solve(b, xd);
+    EXPECT_EQ(exact.stats().iterations, 1);
+    EXPECT_LT(relative_error(xd, x_true), 1e-12);
+  }
   // Refactorizing A with the same values and the same P does not refactor P.
   pcg.factorize(a);
   EXPECT_EQ(pcg.stats().factorizations, 1);
