@@ -1472,7 +1472,7 @@ struct Simulation::Impl {
     }
     if (fracture) {
       PhaseTimer pt(phases.bonds);
-      commit_bonds();
+      commit_bonds(new_total);
     }
     const auto t_accept = Clock::now();
     // Accept the step: reactions and energies from the converged residual. Without the
@@ -1827,14 +1827,15 @@ struct Simulation::Impl {
   }
 
   /// Makes the trial bond energies of the step permanent and books dissipation.
-  void commit_bonds() {
+  void commit_bonds(Index newly_broken) {
     const auto& fam = model.family;
-    for (Index i = 0; i < n_points; ++i) {
-      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-        const Index j = fam.neighbors[b];
-        if (j < i) continue;
-        const Index rb = fam.reverse[b];
-        if (newly[b]) {
+    // The bonds newly broken: their energy dissipated (serially, in bond order: the sums
+    // do not depend on the threads), when there are any.
+    if (newly_broken > 0) {
+      for (Index i = 0; i < n_points; ++i) {
+        for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+          const Index j = fam.neighbors[b];
+          if (j < i || !newly[b]) continue;
           // Half of the bond's energy w V_i V_j to each end, as densities (J/m^3).
           dissipated[i] += 0.5 * w_trial[b] * model.points.volume[j];
           dissipated[j] += 0.5 * w_trial[b] * model.points.volume[i];
@@ -1842,6 +1843,16 @@ struct Simulation::Impl {
           ++broken_count;
           newly[b] = 0;
         }
+      }
+    }
+    // Each pair once, by its lower point (as break_bonds: the thread of i writes only the
+    // flags of i's bonds to j > i and of their reverses).
+#pragma omp parallel for num_threads(mech_threads) schedule(static)
+    for (Index i = 0; i < n_points; ++i) {
+      for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+        const Index j = fam.neighbors[b];
+        if (j < i) continue;
+        const Index rb = fam.reverse[b];
         if (!broken[b]) {
           bond_energy[b] = bond_energy[rb] = w_trial[b];
         } else {

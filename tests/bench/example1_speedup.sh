@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Issue 8: example 1 at the paper's resolution (20,000 points, dt = 1 s) against the
 # straightforward baseline of the same code (refactorize every Newton iteration, one
-# thread). Runs the first STEPS steps of each (the paper's run has 2,000: before the
+# thread, UMFPACK, no predictor and no secant memory; since 2026-12-25: before, the
+# baseline kept the default predictor). Runs the first STEPS steps of each (the paper's run has 2,000: before the
 # crack starts the step cost is steady, so the per-step time extrapolates), prints a
 # table and writes JSON. Usage:
 #   tests/bench/example1_speedup.sh [BIN_DIR] [OUT_DIR]
@@ -25,7 +26,7 @@ physics="physics={fluid: unsaturated, fracture_flow: ${PPM_EX1_FRACTURE_FLOW:-fa
   --set "time={end: $steps, step: 1.0, beta3: 1.0}" --set "$fields" --set "$physics"
 "$bin/ppm-study" override "$scene" -o "$out/baseline.yaml" \
   --set "time={end: $base_steps, step: 1.0, beta3: 1.0}" --set "$fields" --set "$physics" \
-  --set "solver={newton: {rtol: 1.0e-6, max_iterations: 25}, linear: umfpack, factorization: {reuse: none}}"
+  --set "solver={newton: {rtol: 1.0e-6, max_iterations: 25, predictor: none, secant_memory: 0}, linear: umfpack, factorization: {reuse: none}}"
 run() {  # run NAME THREADS: wall seconds per step after the first (set-up excluded)
   local name=$1 t=$2
   OPENBLAS_NUM_THREADS=$t "$bin/ppm-solve" "$out/$name.yaml" --model "$out/model.h5" \
