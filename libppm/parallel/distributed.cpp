@@ -404,8 +404,9 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
   report.residuals.push_back(nrm);
   const double target =
       std::max(options_.rtol * std::min(nrm, options_.reference_max), options_.atol);
-  if (!guess.empty() && std::isfinite(nrm) && nrm > target) {  // global norms: one decision
-    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+  // A start in x_trial_ replaces x when its global |R| is lower (one decision on every
+  // rank; the tolerance stays).
+  auto try_start = [&](bool& flag) {
     system.residual(x_trial_, r_trial_);
     const double g = norm(r_trial_, constrained);
     if (std::isfinite(g) && g < nrm) {
@@ -413,31 +414,24 @@ solver::NewtonReport DistributedNewton::solve(DistributedSystem& system, std::sp
       std::swap(r_, r_trial_);
       nrm = g;
       report.residuals[0] = g;
-      report.predicted = true;
+      flag = true;
     }
+  };
+  if (!guess.empty() && std::isfinite(nrm) && nrm > target) {
+    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+    try_start(report.predicted);
   }
   if (secant && secant->size() > 0 && std::isfinite(nrm) && nrm > target) {
-    // As solver::Newton: the least-squares secant step on global inner products (the same
-    // decision on every rank).
-    const solver::SecantMemory::Dot dot = [&](std::span<const double> a,
-                                              std::span<const double> b) {
+    // As solver::Newton: the least-squares secant step on global inner products.
+    const solver::SecantMemory::Dot dot = [&](std::span<const double> u,
+                                              std::span<const double> v) {
       double local = 0.0;
       for (Index k : map_.owned_local)
-        if (!constrained[k]) local += a[k] * b[k];
+        if (!constrained[k]) local += u[k] * v[k];
       return sum_all(local);
     };
     std::copy(x.begin(), x.end(), x_trial_.begin());
-    if (secant->correct(x_trial_, r_, constrained, dot)) {
-      system.residual(x_trial_, r_trial_);
-      const double g = norm(r_trial_, constrained);
-      if (std::isfinite(g) && g < nrm) {
-        std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
-        std::swap(r_, r_trial_);
-        nrm = g;
-        report.residuals[0] = g;
-        report.secant = true;
-      }
-    }
+    if (secant->correct(x_trial_, r_, constrained, dot)) try_start(report.secant);
   }
   if (secant) {
     x_start_.assign(x.begin(), x.end());

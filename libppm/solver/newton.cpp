@@ -184,9 +184,8 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
   report.residuals.push_back(norm);
   const double target =
       std::max(options_.rtol * std::min(norm, options_.reference_max), options_.atol);
-  if (!guess.empty() && std::isfinite(norm) && norm > target) {
-    PPM_ASSERT(static_cast<Index>(guess.size()) == n);
-    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+  // A start in x_trial_ replaces x when its residual is lower (the tolerance stays).
+  auto try_start = [&](bool& flag) {
     {
       Timed tm(times_.residual, times_.residuals);
       system.residual(x_trial_, r_trial_);
@@ -197,25 +196,17 @@ NewtonReport Newton::solve(NonlinearSystem& system, std::span<double> x,
       std::swap(r_, r_trial_);
       norm = g;
       report.residuals[0] = g;
-      report.predicted = true;
+      flag = true;
     }
+  };
+  if (!guess.empty() && std::isfinite(norm) && norm > target) {
+    PPM_ASSERT(static_cast<Index>(guess.size()) == n);
+    for (Index i = 0; i < n; ++i) x_trial_[i] = constrained[i] ? x[i] : guess[i];
+    try_start(report.predicted);
   }
   if (secant && secant->size() > 0 && std::isfinite(norm) && norm > target) {
     std::copy(x.begin(), x.end(), x_trial_.begin());
-    if (secant->correct(x_trial_, r_, constrained)) {
-      {
-        Timed tm(times_.residual, times_.residuals);
-        system.residual(x_trial_, r_trial_);
-      }
-      const double g = free_norm(r_trial_, constrained);
-      if (std::isfinite(g) && g < norm) {
-        std::copy(x_trial_.begin(), x_trial_.end(), x.begin());
-        std::swap(r_, r_trial_);
-        norm = g;
-        report.residuals[0] = g;
-        report.secant = true;
-      }
-    }
+    if (secant->correct(x_trial_, r_, constrained)) try_start(report.secant);
   }
   if (secant) {
     x_start_.assign(x.begin(), x.end());
