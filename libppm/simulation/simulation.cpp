@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/timer.hpp"
 #include "linalg/linear_solver.hpp"
 #include "linalg/preconditioned_cg.hpp"
 #include "physics/bond_stiffness.hpp"
@@ -313,20 +314,8 @@ struct Simulation::Impl {
   std::vector<std::uint8_t> anchored, detached;
   Index detached_count = 0;
   StepReport last;
-  RunSummary::Phases phases;  // wall time per part of the steps (RunSummary::phases)
-  /// Adds the seconds of its scope to a phase; phases nested in another (bonds inside the
-  /// acceptance) are subtracted from it by describe().
-  class PhaseTimer {
-   public:
-    explicit PhaseTimer(double& sum) : sum_(sum), t0_(Clock::now()) {}
-    ~PhaseTimer() { sum_ += std::chrono::duration<double>(Clock::now() - t0_).count(); }
-    PhaseTimer(const PhaseTimer&) = delete;
-    PhaseTimer& operator=(const PhaseTimer&) = delete;
-
-   private:
-    double& sum_;
-    Clock::time_point t0_;
-  };
+  RunSummary::Phases phases;       // wall time per part of the steps (RunSummary::phases)
+  using PhaseTimer = ScopedTimer;  // adds the seconds of its scope to a phase
 
   // Step scratch (sized once; assign() keeps the capacity).
   std::vector<double> x, f_ext, r, pair_new, w_trial;
