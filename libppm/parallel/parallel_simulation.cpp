@@ -621,6 +621,7 @@ struct ParallelSimulation::Impl {
       physics::WaterLoad w;
       w.saturation_pressure = sp;
       w.d_saturation_pressure_d_volumetric_strain = dsp;
+      w.deformation_gradient = fbuf;  // F(xx): the residual's pass 1 copies it
       if (ff) {
         if (fracture_undrained && !fracture_load_frozen) undrained_fracture_load(xx);
         w.fracture_bond = gforce;

@@ -294,6 +294,9 @@ struct Mechanics::Impl {
   /// force_fused's per-point matrices: C = P K^-1 + s (1 - F) - (S p) W K^-1 (an intact
   /// bond's total state per unit omega is C xi + s eta) and B = -(S p) W K^-1 (a broken one).
   mutable std::vector<double> cmat, bmat;
+  /// F(u) handed in with the water load (WaterLoad::deformation_gradient), or null: pass 1
+  /// copies it (gradient()) instead of compute_f. Set by every set_water().
+  mutable const double* f_given = nullptr;
   /// force_fused's per-point W K^-1 (only with per-bond water loads, load_correction).
   mutable std::vector<double> gmat;
   /// force_fused_ordinary's per-point coefficients: t = rho omega (oa e + oc |xi|).
@@ -338,6 +341,8 @@ struct Mechanics::Impl {
   template <int D>
   void compute_f(Index i, const double* u, double* f) const;
   template <int D>
+  void gradient(Index i, const double* u, double* f) const;
+  template <int D>
   void evaluate(const double* u, bool tangent, bool all_f) const;
   template <int D>
   void bond_state(Index k, Index b, const double* eta, double* teff, double* tw) const;
@@ -349,6 +354,8 @@ struct Mechanics::Impl {
   void force_fused_ordinary(const double* u, double* f) const;
   template <int D>
   void pair_forces(const double* u, bool total, double* out) const;
+  template <int D>
+  void pair_forces_fused(const double* u, double* out) const;
   template <int D>
   void energy(const double* u, double* w) const;
   /// Rows of `rows` (all points when null) of K into k.val.
@@ -742,6 +749,14 @@ void Mechanics::Impl::update_all() {
 }
 
 void Mechanics::Impl::set_water(const WaterLoad& water) const {
+  f_given = nullptr;
+  if (!water.deformation_gradient.empty()) {
+    if (static_cast<Index>(water.deformation_gradient.size()) != n * dim * dim) {
+      throw InputError(
+          "", "mechanics: the given deformation gradient must have dim^2 values per point");
+    }
+    f_given = water.deformation_gradient.data();
+  }
   const auto& slope = water.d_saturation_pressure_d_volumetric_strain;
   has_dsp = !slope.empty();
   if (has_dsp) {
@@ -824,21 +839,36 @@ void Mechanics::Impl::paper_water_sums() {
 
 template <int D>
 void Mechanics::Impl::compute_f(Index i, const double* u, double* f) const {
+  // Summed in a local array: f may alias u or the bond arrays as far as the compiler
+  // knows, and would be stored and reloaded at every bond.
+  double acc[D * D];
   for (int a = 0; a < D; ++a)
-    for (int c = 0; c < D; ++c) f[a * D + c] = a == c ? 1.0 : 0.0;
-  if (!shape_ok[i]) return;
-  const double* vol = pts.volume.data();
-  const double* ui = u + i * D;
-  for (Index b = fam.begin(i); b < fam.end(i); ++b) {
-    if (broken[b]) continue;
-    const Index j = fam.neighbors[b];
-    const double* uj = u + j * D;
-    const double* g = wk.data() + b * D;
-    const double vj = vol[j];
-    for (int a = 0; a < D; ++a) {
-      const double eta = (uj[a] - ui[a]) * vj;
-      for (int c = 0; c < D; ++c) f[a * D + c] += eta * g[c];
+    for (int c = 0; c < D; ++c) acc[a * D + c] = a == c ? 1.0 : 0.0;
+  if (shape_ok[i]) {
+    const double* vol = pts.volume.data();
+    const double* ui = u + i * D;
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      if (broken[b]) continue;
+      const Index j = fam.neighbors[b];
+      const double* uj = u + j * D;
+      const double* g = wk.data() + b * D;
+      const double vj = vol[j];
+      for (int a = 0; a < D; ++a) {
+        const double eta = (uj[a] - ui[a]) * vj;
+        for (int c = 0; c < D; ++c) acc[a * D + c] += eta * g[c];
+      }
     }
+  }
+  std::copy_n(acc, D * D, f);
+}
+
+// F_i at u for pass 1: the caller's (f_given, computed by compute_f at this u) or summed.
+template <int D>
+void Mechanics::Impl::gradient(Index i, const double* u, double* f) const {
+  if (f_given) {
+    std::copy_n(f_given + i * D * D, D * D, f);
+  } else {
+    compute_f<D>(i, u, f);
   }
 }
 
@@ -870,11 +900,11 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
     for (int x = 0; x < D2; ++x) w[x] = (x % (D + 1) == 0) ? 1.0 : 0.0;
     switch (kind[i]) {
       case Kind::small:
-        compute_f<D>(i, u, f);
+        gradient<D>(i, u, f);
         small_strain_law<D>(m, f, p, a, nullptr);
         break;
       case Kind::neo_hookean: {
-        compute_f<D>(i, u, f);
+        gradient<D>(i, u, f);
         const bool water = sp[i] != 0.0;
         if (!neo_hookean_law<D>(m, f, sp[i], p, a, nullptr, w, water ? aw : nullptr)) {
           store_min(bad, i);
@@ -895,7 +925,7 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
       }
       case Kind::ordinary: {
         if (all_f) {
-          compute_f<D>(i, u, f);
+          gradient<D>(i, u, f);
         }
         const double* ui = u + i * D;
         double th = 0.0;
@@ -922,7 +952,7 @@ void Mechanics::Impl::evaluate(const double* u, bool tangent, bool all_f) const 
         break;
       }
       case Kind::spring:
-        compute_f<D>(i, u, f);
+        gradient<D>(i, u, f);
         std::fill(p, p + D2, 0.0);
         break;
     }
@@ -1179,6 +1209,55 @@ void Mechanics::Impl::pair_forces(const double* u, bool total, double* out) cons
       for (int c = 0; c < D; ++c) {
         out[b * D + c] = total ? (te[c] - tw[c]) - (re[c] - rw[c]) : te[c] - re[c];
       }
+    }
+  }
+}
+
+// pair_forces(u, false, out) with the pair's two effective states folded (all points
+// correspondence points): for b = (i -> j), r = (j -> i), x = xi_b = -xi_r, eta = u_j - u_i,
+//   Teff_i<b> - Teff_j<r> = rho [(omega_b C'_i + omega_r C'_j) x + (omega_b s_i + omega_r s_j)
+//   eta],
+// C'_k = P_k K_k^-1 + s_k (I - F_k) (force_fused's C without the water part). Two D x D
+// mat-vecs per bond instead of six; the same numbers as bond_state's to round-off.
+template <int D>
+void Mechanics::Impl::pair_forces_fused(const double* u, double* out) const {
+  constexpr int D2 = D * D;
+  cmat.resize(static_cast<std::size_t>(n) * D2);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index k = 0; k < n; ++k) {
+    const double* ki = kinv.data() + k * D2;
+    const double* pk = pm.data() + k * D2;
+    const double* fk = fm.data() + k * D2;
+    const double s = stab[k];
+    double* c = cmat.data() + k * D2;
+    for (int a = 0; a < D; ++a)
+      for (int e = 0; e < D; ++e) {
+        double pa = 0.0;
+        for (int g = 0; g < D; ++g) pa += pk[a * D + g] * ki[g * D + e];
+        c[a * D + e] = pa + s * ((a == e ? 1.0 : 0.0) - fk[a * D + e]);
+      }
+  }
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (Index i = 0; i < n; ++i) {
+    const double* ui = u + i * D;
+    const double* ci = cmat.data() + i * D2;
+    const double si = stab[i];
+    for (Index b = fam.begin(i); b < fam.end(i); ++b) {
+      double* o = out + b * D;
+      if (broken[b]) {
+        for (int c = 0; c < D; ++c) o[c] = 0.0;
+        continue;
+      }
+      const Index j = fam.neighbors[b];
+      const double wb = omega[b];
+      const double wr = omega_symmetric ? wb : omega[fam.reverse[b]];
+      const double* x = xi.data() + b * D;
+      const double* uj = u + j * D;
+      double mi[D], mj[D];
+      matvec<D>(ci, x, mi);
+      matvec<D>(cmat.data() + j * D2, x, mj);
+      const double se = wb * si + wr * stab[j];
+      for (int c = 0; c < D; ++c) o[c] = wb * mi[c] + wr * mj[c] + se * (uj[c] - ui[c]);
     }
   }
 }
@@ -1894,12 +1973,21 @@ void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> ou
   check_size(u, num_dofs(), "u");
   check_size(out, m.nb * m.dim, "bond force output");
   m.set_water(WaterLoad{});
+  const bool fused = m.opt.fused_residual && m.all_correspondence;
   if (m.dim == 2) {
     m.evaluate<2>(u.data(), false, false);
-    m.pair_forces<2>(u.data(), false, out.data());
+    if (fused) {
+      m.pair_forces_fused<2>(u.data(), out.data());
+    } else {
+      m.pair_forces<2>(u.data(), false, out.data());
+    }
   } else {
     m.evaluate<3>(u.data(), false, false);
-    m.pair_forces<3>(u.data(), false, out.data());
+    if (fused) {
+      m.pair_forces_fused<3>(u.data(), out.data());
+    } else {
+      m.pair_forces<3>(u.data(), false, out.data());
+    }
   }
 }
 

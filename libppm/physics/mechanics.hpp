@@ -88,6 +88,11 @@ struct WaterLoad {
   /// point over its family); internal_force() does not read them. Empty: fixed load.
   std::span<const double> d_fracture_saturation_pressure_d_aperture{};
   std::span<const double> fracture_aperture_gradient{};
+  /// F(u) of this very u, as deformation_gradient(u) returns it (n dim^2 values), when the
+  /// caller computed it to build the load (the undrained predictor's tr F): internal_force()
+  /// and tangent() then copy it instead of summing it over the bonds a second time (the
+  /// same numbers, bitwise). Empty: computed. The caller vouches that it belongs to u.
+  std::span<const double> deformation_gradient{};
 };
 
 /// Points whose shape tensor was degenerate at the last update_bonds().

@@ -763,6 +763,7 @@ struct Simulation::Impl {
       physics::WaterLoad w;
       w.saturation_pressure = sp;
       w.d_saturation_pressure_d_volumetric_strain = dsp;
+      w.deformation_gradient = fbuf;  // F(x): the residual's pass 1 copies it
       if (ff) {
         if (fracture_undrained && !fracture_load_frozen) undrained_fracture_load(x);
         w.fracture_bond = gforce;

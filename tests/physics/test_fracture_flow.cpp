@@ -1037,6 +1037,40 @@ TEST(FusedResidual, MatchesTheBondStatePath) {
       compare(ppm::physics::WaterLoad{}, "dry");
       compare(ppm::physics::WaterLoad{sp, {}}, "wet");
       compare(ppm::physics::WaterLoad{sp, {}, flags, fsp}, "fracture-flagged bonds");
+      {  // bond_pair_forces: the folded pair states (pair_forces_fused) against bond_state's
+        std::vector<double> pf(nb * dim), pg(nb * dim);
+        mech.bond_pair_forces(u, pf);
+        ref.bond_pair_forces(u, pg);
+        double diff = 0.0, fmax = 0.0;
+        for (Index q = 0; q < nb * dim; ++q) {
+          diff = std::max(diff, std::abs(pf[q] - pg[q]));
+          fmax = std::max(fmax, std::abs(pg[q]));
+        }
+        EXPECT_GT(fmax, 0.0);
+        EXPECT_LT(diff, 1e-12 * fmax) << "dim " << dim << " model " << model << " pair forces";
+      }
+      {  // F(u) handed in with the load (WaterLoad::deformation_gradient): the same residual
+         // and tangent, bitwise; F of another u is used as given
+        std::vector<double> f(np * dim * dim), f2(np * dim * dim);
+        mech.deformation_gradient(u, f);
+        ppm::physics::WaterLoad w{sp, {}};
+        std::vector<double> r0(nd), r1(nd);
+        mech.internal_force(u, w, r0);
+        ppm::linalg::CsrMatrix k0 = mech.tangent_pattern(), k1 = k0;
+        mech.tangent(u, w, k0);
+        w.deformation_gradient = f;
+        mech.internal_force(u, w, r1);
+        mech.tangent(u, w, k1);
+        EXPECT_EQ(r0, r1) << "dim " << dim << " model " << model;
+        EXPECT_EQ(k0.val, k1.val) << "dim " << dim << " model " << model;
+        if (model != 2) {  // correspondence points take F from the load
+          const auto u2 = random_vector(nd, -1e-3 * d, 1e-3 * d, 41);
+          mech.deformation_gradient(u2, f2);
+          w.deformation_gradient = f2;
+          mech.internal_force(u, w, r1);
+          EXPECT_NE(r0, r1);
+        }
+      }
       std::vector<std::uint8_t> detached(np, 0);
       for (Index i = 0; i < np; i += 7) detached[i] = 1;
       mech.set_detached_points(detached);
