@@ -26,7 +26,7 @@ void mualem(double u, double m, double se, double& kr, double& dkr_dse) {
 
 }  // namespace
 
-RetentionState VanGenuchten::evaluate(double p) const {
+RetentionState VanGenuchten::evaluate(double p, bool permeability) const {
   RetentionState r;
   const double range = saturated_saturation - residual_saturation;
   const double s = p < 0.0 ? -p : 0.0;
@@ -48,6 +48,10 @@ RetentionState VanGenuchten::evaluate(double p) const {
   // d^2 S_e/dp^2 = -(m n / s_a^2) x^(n-2) (1+u)^(-m-2) [(n-1)(1+u) - (m+1) n u].
   r.d2_saturation = -range * m * n / (air_entry * air_entry) * (g / (x * (1.0 + u))) *
                     ((n - 1.0) * (1.0 + u) - (m + 1.0) * n * u);
+  if (!permeability) {
+    r.relative_permeability = r.d_relative_permeability = std::nan("");
+    return r;
+  }
   double kr = 0.0, dkr = 0.0;
   const double eps = regularization;
   if (deficit >= eps) {
@@ -74,7 +78,7 @@ RetentionState VanGenuchten::evaluate(double p) const {
   return r;
 }
 
-RetentionState Gardner::evaluate(double p) const {
+RetentionState Gardner::evaluate(double p, bool) const {
   RetentionState r;
   const double range = saturated_saturation - residual_saturation;
   if (p >= 0.0) {

@@ -24,7 +24,7 @@ struct RetentionState {
 
 /// Saturated pore space (`physics.fluid: saturated`): S = 1, k_r = 1, zero derivatives.
 struct SaturatedRetention {
-  RetentionState evaluate(double) const { return {}; }
+  RetentionState evaluate(double, bool = true) const { return {}; }
 };
 
 /// van Genuchten retention (16) with Mualem relative permeability (17):
@@ -44,7 +44,9 @@ struct VanGenuchten {
   double residual_saturation = 0.0;   ///< S_res in [0, S_sat)
   double saturated_saturation = 1.0;  ///< S_sat in (S_res, 1]
   double regularization = 1e-4;       ///< eps in (0, 0.5): width in S_e of the k_r cap
-  RetentionState evaluate(double p) const;
+  /// permeability false: S and its derivatives only (the water load of the mechanical
+  /// stage); k_r and dk_r/dp are then NaN at suction.
+  RetentionState evaluate(double p, bool permeability = true) const;
 };
 
 /// Gardner's exponential model (verification, Srivastava & Yeh 1991, oracles.md):
@@ -53,17 +55,19 @@ struct VanGenuchten {
 /// zero derivatives (the model's slopes jump at p = 0; the value returned at p = 0 is
 /// the saturated one).
 struct Gardner {
-  double alpha = 1.0;                 ///< [1/Pa] > 0
-  double residual_saturation = 0.0;   ///< S_res
-  double saturated_saturation = 1.0;  ///< S_sat
-  RetentionState evaluate(double p) const;
+  double alpha = 1.0;                                                 ///< [1/Pa] > 0
+  double residual_saturation = 0.0;                                   ///< S_res
+  double saturated_saturation = 1.0;                                  ///< S_sat
+  RetentionState evaluate(double p, bool permeability = true) const;  ///< k_r always
 };
 
 using RetentionModel = std::variant<SaturatedRetention, VanGenuchten, Gardner>;
 
-/// Evaluates `model` at pressure p [Pa].
-inline RetentionState evaluate(const RetentionModel& model, double p) {
-  return std::visit([p](const auto& m) { return m.evaluate(p); }, model);
+/// Evaluates `model` at pressure p [Pa]; permeability false: S, dS/dp and d^2S/dp^2 are
+/// what the caller reads (k_r and dk_r/dp may be left NaN).
+inline RetentionState evaluate(const RetentionModel& model, double p, bool permeability = true) {
+  return std::visit([p, permeability](const auto& m) { return m.evaluate(p, permeability); },
+                    model);
 }
 
 /// True for SaturatedRetention (a saturated scene never evaluates the retention curve).

@@ -116,9 +116,12 @@ struct Flow::Impl {
   mutable std::vector<double> d2sat;               ///< [n] d^2 S/dp^2 (paper storage)
   mutable std::vector<double> grad;                ///< [n*dim] grad Phi
   mutable std::vector<double> qh;                  ///< [nb] Qh_b
-  mutable std::vector<double> rsum;  ///< [n] sum rho omega V_j R_b (regular), sum rho omega
-                                     ///< V_j Phi_b / |xi_b| (degenerate)
-  mutable std::vector<double> div;   ///< [n]
+  mutable std::vector<double> rsum;          ///< [n] sum rho omega V_j R_b (regular), sum rho omega
+                                             ///< V_j Phi_b / |xi_b| (degenerate)
+  mutable std::vector<double> div;           ///< [n]
+  mutable std::vector<double> eval_p;        ///< [n] the pressures of the last pass 1
+  mutable bool eval_valid = false;           ///< eval_p and pass 1's state agree (evaluate_any)
+  mutable std::vector<double> satn, satn_p;  ///< [n] S(p_n) of residual() and its p_n
 
   // State of linearize() (tangent_product), copied so that residuals in between leave it.
   mutable bool linearized = false;
@@ -142,12 +145,19 @@ struct Flow::Impl {
   void update_all();
   template <int D>
   void evaluate(const double* p) const;
+  /// Pass 1 at p, skipped when the last one ran at the same pressures (bitwise) on the
+  /// same bonds: its state (sat ... rsum) is a function of p[0, n) and the bonds only. A
+  /// Newton iteration evaluates the residual and then linearizes at the same p.
   void evaluate_any(std::span<const double> p) const {
+    if (eval_valid && std::equal(p.begin(), p.begin() + n, eval_p.begin())) return;
+    eval_valid = false;  // an exception below leaves the state half written
     if (dim == 2) {
       evaluate<2>(p.data());
     } else {
       evaluate<3>(p.data());
     }
+    eval_p.assign(p.begin(), p.begin() + n);
+    eval_valid = true;
   }
   void gather_divergence() const;
   template <int D>
@@ -333,6 +343,7 @@ void Flow::Impl::update_point(Index i) {
 }
 
 void Flow::Impl::update_all() {
+  eval_valid = false;  // new bonds: pass 1's state is stale
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (Index i = 0; i < n; ++i) {
     if (dim == 2) {
@@ -738,6 +749,18 @@ void Flow::residual(std::span<const double> p, const FlowStep& step, std::span<d
   m.gather_divergence();
   const double* vol = m.pts.volume.data();
   const double dt = step.dt;
+  // S(p_n): once per step (the residuals of a step share p_n; kept with the p_n it is of).
+  if (!(m.satn_p.size() == step.pressure_n.size() &&
+        std::equal(step.pressure_n.begin(), step.pressure_n.end(), m.satn_p.begin()))) {
+    m.satn.resize(m.n);
+#pragma omp parallel for num_threads(m.nt) schedule(static)
+    for (Index i = 0; i < m.n; ++i) {
+      const MaterialConstants& c = m.mats[m.mat_of[i]];
+      m.satn[i] =
+          c.saturated ? 1.0 : material::evaluate(c.retention, step.pressure_n[i], false).saturation;
+    }
+    m.satn_p.assign(step.pressure_n.begin(), step.pressure_n.end());
+  }
 #pragma omp parallel for num_threads(m.nt) schedule(static)
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
@@ -746,7 +769,7 @@ void Flow::residual(std::span<const double> p, const FlowStep& step, std::span<d
     const double vd = step.volumetric_rate.empty() ? 0.0 : step.volumetric_rate[i];
     const double src = step.source.empty() ? 0.0 : step.source[i];
     const double pn = step.pressure_n[i];
-    const double sn = c.saturated ? 1.0 : material::evaluate(c.retention, pn).saturation;
+    const double sn = m.satn[i];
     // m(p) - m(p_n) = (S - S_n) + (S p - S_n p_n)/K_w: no cancellation of the 1 in
     // 1 + p/K_w, so a saturated residual keeps its digits.
     const double mass = m.sat[i] * (1.0 + p[i] / c.kw);
@@ -902,7 +925,7 @@ double Flow::water_mass(std::span<const double> p, std::span<const double> eps_v
   double total = 0.0;
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
-    const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p[i]).saturation;
+    const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p[i], false).saturation;
     const double a = c.phi0 + (eps_v.empty() ? 0.0 : eps_v[i]);
     total += c.rho_w * a * s * (1.0 + p[i] / c.kw) * m.pts.volume[i];
   }
@@ -915,7 +938,7 @@ void Flow::saturation(std::span<const double> p, std::span<double> out) const {
   check_size(out.size(), m.n, "saturation output");
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
-    out[i] = c.saturated ? 1.0 : material::evaluate(c.retention, p[i]).saturation;
+    out[i] = c.saturated ? 1.0 : material::evaluate(c.retention, p[i], false).saturation;
   }
 }
 
@@ -1026,10 +1049,13 @@ void Flow::saturation_pressure(std::span<const double> p_tilde, std::span<const 
   check_size(dp_deps.size(), m.n, "dp_deps");
   check_size(sp.size(), m.n, "sp");
   check_size(dsp.size(), m.n, "dsp");
+  // Per point, on the flow's threads (every mechanical residual of the undrained split
+  // evaluates it); no k_r.
+#pragma omp parallel for num_threads(m.nt) schedule(static)
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
     material::RetentionState rs;
-    if (!c.saturated) rs = material::evaluate(c.retention, p_tilde[i]);
+    if (!c.saturated) rs = material::evaluate(c.retention, p_tilde[i], false);
     sp[i] = rs.saturation * p_tilde[i];
     dsp[i] = (rs.saturation + p_tilde[i] * rs.d_saturation) * dp_deps[i];
   }

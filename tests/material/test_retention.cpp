@@ -53,6 +53,21 @@ TEST(Retention, VanGenuchtenClosedForm) {
   EXPECT_NEAR(o.relative_permeability, 0.224033556870996, 1e-13);
 }
 
+// The saturation-only evaluation (the mechanical water load's): the same S, dS/dp and
+// d^2S/dp^2 bits as the full one, no k_r at suction.
+TEST(Retention, SaturationOnlyMatchesTheFullEvaluation) {
+  const VanGenuchten vg{
+      .n = 1.7844, .air_entry = 18.6e6, .residual_saturation = 0.05, .saturated_saturation = 0.98};
+  for (const double p : {-3.0e8, -1.0e7, -18.6e6, -2.0e3, -1e-3, 0.0, 5.0e4}) {
+    const RetentionState full = vg.evaluate(p);
+    const RetentionState s = vg.evaluate(p, false);
+    EXPECT_EQ(s.saturation, full.saturation) << p;
+    EXPECT_EQ(s.d_saturation, full.d_saturation) << p;
+    EXPECT_EQ(s.d2_saturation, full.d2_saturation) << p;
+    if (p < 0.0) EXPECT_TRUE(std::isnan(s.relative_permeability)) << p;
+  }
+}
+
 TEST(Retention, SaturatedAtNonNegativePressure) {
   const VanGenuchten vg{
       .n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05, .saturated_saturation = 0.98};
