@@ -420,6 +420,44 @@ TEST(FlowConservation, PairwiseSumAndWaterBalance) {
   EXPECT_LT(std::abs(lhs - (m1 - m0 - source)), 1e-12 * (rmag + std::abs(m1 - m0)));
 }
 
+// The kept pass-1 state (evaluate_any skips a pass at the pressures of the last one) and
+// the kept S(p_n): one object's residuals, after other pressures, another p_n and new
+// broken bonds, equal a fresh object's bitwise; new bonds change the residual at the same p.
+TEST(FlowConservation, KeptStateFollowsPressuresStepsAndBonds) {
+  const double d = 0.01;
+  const Scene s = make_scene(2, {11, 9, 1}, d, 3.0);
+  const Index np = s.points.size();
+  const VanGenuchten vg{.n = 1.7844, .air_entry = 18.6e3, .residual_saturation = 0.05};
+  const std::vector<FlowMaterial> mats{material(vg, 1e-12)};
+  Flow kept = make_flow(s, mats, {0.0, -9.81, 0.0}, {}, 2);
+  const auto p = random_vector(np, -6.0e4, 1.0e4, 5);
+  const auto q = random_vector(np, -6.0e4, 1.0e4, 6);
+  const auto pn = random_vector(np, -5.0e4, 5.0e3, 7);
+  const auto pn2 = random_vector(np, -5.0e4, 5.0e3, 8);
+  auto residual = [&](const Flow& f, const std::vector<double>& x, const std::vector<double>& n0) {
+    std::vector<double> r(np);
+    f.residual(x, FlowStep{0.5, n0}, r);
+    return r;
+  };
+  auto fresh = [&](const std::vector<std::uint8_t>& broken) {
+    Flow f = make_flow(s, mats, {0.0, -9.81, 0.0}, {}, 2);
+    f.update_bonds(broken);
+    return f;
+  };
+  std::vector<std::uint8_t> broken(s.family.num_bonds(), 0);
+  const auto r_p = residual(kept, p, pn);
+  residual(kept, q, pn);
+  EXPECT_EQ(residual(kept, p, pn), r_p);
+  EXPECT_EQ(residual(kept, p, pn2), residual(fresh(broken), p, pn2));
+  kept.linearize(p, FlowStep{0.5, pn2});  // at the same p: no second pass 1
+  EXPECT_EQ(residual(kept, p, pn2), residual(fresh(broken), p, pn2));
+  damage(s, broken, 0.15, 3);
+  kept.update_bonds(broken);
+  const auto r_broken = residual(kept, p, pn2);
+  EXPECT_NE(r_broken, residual(fresh(std::vector<std::uint8_t>(broken.size(), 0)), p, pn2));
+  EXPECT_EQ(r_broken, residual(fresh(broken), p, pn2));
+}
+
 // ---------------------------------------------------------------------------------------
 // (4) The stabilization is dissipative; the saturated tangent is symmetric positive
 // semidefinite; the checkerboard mode is invisible to grad Phi and damped by G_s > 0.
