@@ -122,6 +122,7 @@ struct Flow::Impl {
   mutable std::vector<double> eval_p;        ///< [n] the pressures of the last pass 1
   mutable bool eval_valid = false;           ///< eval_p and pass 1's state agree (evaluate_any)
   mutable std::vector<double> satn, satn_p;  ///< [n] S(p_n) of residual() and its p_n
+  mutable std::vector<double> mass_point;    ///< [n] water_mass() per point [kg]
 
   // State of linearize() (tangent_product), copied so that residuals in between leave it.
   mutable bool linearized = false;
@@ -922,13 +923,17 @@ double Flow::water_mass(std::span<const double> p, std::span<const double> eps_v
   const Impl& m = *impl_;
   check_size(p.size(), m.n, "p");
   if (!eps_v.empty()) check_size(eps_v.size(), m.n, "eps_v");
-  double total = 0.0;
+  // The points' water on the threads, summed serially in point order (deterministic).
+  m.mass_point.resize(m.n);
+#pragma omp parallel for num_threads(m.nt) schedule(static)
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
     const double s = c.saturated ? 1.0 : material::evaluate(c.retention, p[i], false).saturation;
     const double a = c.phi0 + (eps_v.empty() ? 0.0 : eps_v[i]);
-    total += c.rho_w * a * s * (1.0 + p[i] / c.kw) * m.pts.volume[i];
+    m.mass_point[i] = c.rho_w * a * s * (1.0 + p[i] / c.kw) * m.pts.volume[i];
   }
+  double total = 0.0;
+  for (Index i = 0; i < m.n; ++i) total += m.mass_point[i];
   return total;
 }
 
@@ -936,6 +941,7 @@ void Flow::saturation(std::span<const double> p, std::span<double> out) const {
   const Impl& m = *impl_;
   check_size(p.size(), m.n, "p");
   check_size(out.size(), m.n, "saturation output");
+#pragma omp parallel for num_threads(m.nt) schedule(static)
   for (Index i = 0; i < m.n; ++i) {
     const MaterialConstants& c = m.mats[m.mat_of[i]];
     out[i] = c.saturated ? 1.0 : material::evaluate(c.retention, p[i], false).saturation;

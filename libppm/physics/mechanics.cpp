@@ -358,6 +358,12 @@ struct Mechanics::Impl {
   void pair_forces_fused(const double* u, double* out) const;
   template <int D>
   void energy(const double* u, double* w) const;
+  /// sum_i V_i wpoint_i, serially in point order: deterministic for any thread count.
+  double energy_sum() const {
+    double e = 0.0;
+    for (Index i = 0; i < n; ++i) e += pts.volume[i] * wpoint[i];
+    return e;
+  }
   /// Rows of `rows` (all points when null) of K into k.val.
   template <int D>
   void tangent_rows(linalg::CsrMatrix& k, const std::vector<Index>* rows) const;
@@ -1968,7 +1974,8 @@ Index Mechanics::tangent_points_assembled() const {
   return impl_->krows_last;
 }
 
-void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> out) const {
+void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> out,
+                                 double* stored_energy) const {
   const Impl& m = *impl_;
   check_size(u, num_dofs(), "u");
   check_size(out, m.nb * m.dim, "bond force output");
@@ -1988,6 +1995,14 @@ void Mechanics::bond_pair_forces(std::span<const double> u, std::span<double> ou
     } else {
       m.pair_forces<3>(u.data(), false, out.data());
     }
+  }
+  if (stored_energy) {
+    if (m.dim == 2) {
+      m.energy<2>(u.data(), m.wpoint.data());
+    } else {
+      m.energy<3>(u.data(), m.wpoint.data());
+    }
+    *stored_energy = m.energy_sum();
   }
 }
 
@@ -2023,10 +2038,7 @@ void Mechanics::energy_density(std::span<const double> u, std::span<double> w) c
 double Mechanics::stored_energy(std::span<const double> u) const {
   const Impl& m = *impl_;
   energy_density(u, m.wpoint);
-  // Serial sum in point order: deterministic for any thread count.
-  double e = 0.0;
-  for (Index i = 0; i < m.n; ++i) e += m.pts.volume[i] * m.wpoint[i];
-  return e;
+  return m.energy_sum();
 }
 
 void Mechanics::deformation_gradient(std::span<const double> u, std::span<double> f) const {

@@ -157,7 +157,10 @@ class Mechanics {
   /// Per bond b = (i -> j), the effective pair force (Tbar_ij - Tbar_ji) [N/m^6 * ...:
   /// force density per unit volume squared] into out[b*dim + c]. This is the force
   /// whose work on eta = u_j - u_i gives the bond energy density (36).
-  void bond_pair_forces(std::span<const double> u, std::span<double> out) const;
+  /// With stored_energy: also stored_energy(u) (the same bits), from the same pass over
+  /// the points (the bond checks of a step are at the displacement it accepts).
+  void bond_pair_forces(std::span<const double> u, std::span<double> out,
+                        double* stored_energy = nullptr) const;
 
   /// Same, for the total pair force (Tbar - S T_w) - (Tbar' - S' T_w') used by the
   /// tensile-breakage rule (design §6.2).

@@ -305,6 +305,7 @@ struct Simulation::Impl {
   double w_ext = 0.0;
   double force_peak = 0.0;  // largest |reaction| or |external force| of the run [N]
   double e_stored = 0.0;
+  double e_trial = 0.0;  // stored energy at the x of the last break_bonds()
   double e_kin = 0.0;
   double d_total = 0.0;
   Index broken_count = 0;
@@ -1526,7 +1527,11 @@ struct Simulation::Impl {
     // fbuf holds F(u): the flow stage's water_fn(x) (or the fixed-stress acceptance's
     // residual) was the last water load evaluated, at the accepted x, on these bonds.
     fbuf_at_u = fluid && !(fracture && new_total > 0);
-    e_stored = mech->stored_energy(u);
+    // The stored energy at the accepted u: the last bond check's, at this x on these bonds,
+    // unless bonds broke or the fixed-stress iteration moved x after it.
+    const bool checked_here =
+        fracture && new_total == 0 && !(fluid && split == io::SplitScheme::fixed_stress);
+    e_stored = checked_here ? e_trial : mech->stored_energy(u);
     rep.detached_points = detached_count;
     rep.new_broken_bonds = new_total;
     rep.broken_bonds = broken_count;
@@ -1739,7 +1744,7 @@ struct Simulation::Impl {
   /// positive component along Y). Returns the number of newly broken pairs. Bonds
   /// broken here stay broken (irreversible); w_trial holds the energies.
   Index break_bonds() {
-    mech->bond_pair_forces(x, pair_new);
+    mech->bond_pair_forces(x, pair_new, &e_trial);
     const auto& fam = model.family;
     const auto& pts = model.points;
     discretization::FamilyOptions fo;

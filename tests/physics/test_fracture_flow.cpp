@@ -1039,7 +1039,10 @@ TEST(FusedResidual, MatchesTheBondStatePath) {
       compare(ppm::physics::WaterLoad{sp, {}, flags, fsp}, "fracture-flagged bonds");
       {  // bond_pair_forces: the folded pair states (pair_forces_fused) against bond_state's
         std::vector<double> pf(nb * dim), pg(nb * dim);
-        mech.bond_pair_forces(u, pf);
+        double e = 0.0;
+        mech.bond_pair_forces(u, pf, &e);
+        EXPECT_EQ(e, mech.stored_energy(u));  // the same pass, the same bits
+        EXPECT_GT(std::abs(e), 0.0);
         ref.bond_pair_forces(u, pg);
         double diff = 0.0, fmax = 0.0;
         for (Index q = 0; q < nb * dim; ++q) {
