@@ -23,6 +23,10 @@ KrylovResult PreconditionedGmres::solve(const CsrMatrix& a, LinearSolver& m,
                b, x, rtol, max_iterations);
 }
 
+namespace {
+constexpr int kShortCycle = 4;  ///< cycles of at most this many columns trust |g_k|
+}  // namespace
+
 KrylovResult PreconditionedGmres::solve(const Operator& a, LinearSolver& m,
                                         std::span<const double> b, std::span<double> x, double rtol,
                                         int max_iterations) {
@@ -104,7 +108,16 @@ KrylovResult PreconditionedGmres::solve(const Operator& a, LinearSolver& m,
       const double* zi = zb_.data() + static_cast<std::size_t>(i) * n;
       for (Index q = 0; q < n; ++q) x[q] += y_[i] * zi[q];
     }
-    // True residual: restart from it (or stop).
+    // The least-squares residual |g_k| is |b - A x| in exact arithmetic, and to round-off
+    // after a short cycle (a basis of a few vectors stays orthogonal): met there, stop
+    // without another product (a Newton step on one or two applications saves a third of
+    // them; the caller's next nonlinear residual is the real check). Otherwise the true
+    // residual, to stop on, restart from, or report when the budget is spent.
+    if (k <= kShortCycle && std::abs(g_[k]) <= goal) {
+      r_norm = std::abs(g_[k]);
+      out.converged = true;
+      break;
+    }
     a(x, w_);
     for (Index q = 0; q < n; ++q) r_[q] = b[q] - w_[q];
     r_norm = std::sqrt(dot(r_.data(), r_.data(), n));

@@ -15,8 +15,10 @@ namespace ppm::linalg {
 
 struct KrylovResult {
   bool converged = false;
-  int iterations = 0;     ///< preconditioner applications (= matrix products) used
-  double residual = 0.0;  ///< true relative residual |b - A x| / |b| at return
+  int iterations = 0;  ///< preconditioner applications (= matrix products) used
+  /// Relative residual |b - A x| / |b| at return: GMRES's least-squares estimate when
+  /// converged on it, the true residual otherwise.
+  double residual = 0.0;
 };
 
 /// Restarted GMRES(m) with modified Gram-Schmidt and Givens rotations, right
@@ -27,8 +29,10 @@ class PreconditionedGmres {
  public:
   explicit PreconditionedGmres(int restart = 30) : restart_(restart) {}
 
-  /// Solves A x = b until |b - A x| <= rtol |b| (the true residual, checked at each
-  /// restart and at the end) or `max_iterations` preconditioner applications. `m` must
+  /// Solves A x = b until |b - A x| <= rtol |b| or `max_iterations` preconditioner
+  /// applications. Converged on the Arnoldi least-squares residual (equal to the true one
+  /// in exact arithmetic: no product beyond the applications'); the true residual is
+  /// computed at each restart and when the budget runs out. `m` must
   /// hold a factorization of some matrix of A's size (its solve() is M^-1).
   KrylovResult solve(const CsrMatrix& a, LinearSolver& m, std::span<const double> b,
                      std::span<double> x, double rtol, int max_iterations);

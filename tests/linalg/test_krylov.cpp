@@ -62,6 +62,35 @@ TEST(PreconditionedGmres, NearbyFactorizationConvergesInAFewApplications) {
   EXPECT_LT(test::relative_residual(a, x, b), 1e-10);
 }
 
+// Products: a short cycle (at most 4 columns) that meets the tolerance on its
+// least-squares residual stops without a true-residual product; a longer one checks the
+// true residual once more (|b - A x| met either way).
+TEST(PreconditionedGmres, ShortCyclesStopWithoutATrueResidualProduct) {
+  const auto a = test::grid_operator(30, 0.4);
+  const auto x_ref = test::sin_pattern(a.rows);
+  std::vector<double> b(a.rows), x(a.rows);
+  a.multiply(x_ref, b);
+  int products = 0;
+  auto op = [&](std::span<const double> in, std::span<double> out) {
+    ++products;
+    a.multiply(in, out);
+  };
+  PreconditionedGmres gmres;
+  auto exact = umfpack_of(a);
+  const auto r1 = gmres.solve(op, *exact, b, x, 1e-10, 50);
+  ASSERT_TRUE(r1.converged);
+  EXPECT_EQ(r1.iterations, 1);
+  EXPECT_EQ(products, 1);
+  EXPECT_LT(test::relative_residual(a, x, b), 1e-10);
+  auto stale = umfpack_of(test::grid_operator(30, 0.0));  // diffusion only: many columns
+  products = 0;
+  const auto r2 = gmres.solve(op, *stale, b, x, 1e-10, 100);
+  ASSERT_TRUE(r2.converged);
+  EXPECT_GT(r2.iterations, 4);
+  EXPECT_EQ(products, r2.iterations + 1);
+  EXPECT_LT(test::relative_residual(a, x, b), 1e-10);
+}
+
 TEST(PreconditionedGmres, ZeroRightHandSideGivesZero) {
   const auto a = test::grid_operator(10, 0.2);
   auto m = umfpack_of(a);
