@@ -691,7 +691,10 @@ struct Simulation::Impl {
     // jacobian_product), never directional differences, whose storage terms sit near
     // round-off.
     no.matrix_free = false;
-    if (conductance) no.krylov_max_iterations = 200;  // the first solve on a fresh one
+    // The first solve on a fresh conductance factorization may take 100+ iterations
+    // (example 3's last smoke step, where many fracture points appear at once): full GMRES,
+    // whose restarts would stall there (GMRES(30) reached 1e-3 in 200 iterations).
+    if (conductance) no.krylov_max_iterations = no.krylov_restart = 200;
     flow_newton = std::make_unique<solver::Newton>(no, *flow_linear);
 
     const Index n = n_points;

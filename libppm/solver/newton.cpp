@@ -94,19 +94,26 @@ std::string no_convergence_message(const NewtonOptions& options, const NewtonRep
 }
 
 Newton::Newton(NewtonOptions options, linalg::LinearSolver& linear_solver)
-    : options_(options), linear_(linear_solver) {}
+    : options_(options), linear_(linear_solver), gmres_(options.krylov_restart) {}
 
 int Newton::krylov_budget() const {
   // Ski rental: GMRES on the kept factorization until the applications it needs beyond
   // its first solve (the cost of staleness) add up to one factorization. A factorization's flops
-  // run at BLAS-3 speed, about 10x the rate of the memory-bound triangular sweeps and products
-  // (measured here: example 1's UMFPACK factorization 10 s = 200 solves), hence the factor 10.
-  // Counts of flops and iterations only: deterministic.
+  // run faster than the memory-bound triangular sweeps and products, by a factor that grows
+  // with its fronts: BLAS-3 speed, about 10x (example 1's UMFPACK factorization of the 2D
+  // tangent: 10 s = 200 solves), needs large ones. The factorization's flops per solve flop q
+  // measure them; the speed-up is taken as q / 9, at most 10: example 1's 2D tangent (q = 324,
+  // CHOLMOD) keeps 10, its flow conductance matrix (q = 36, UMFPACK: one 33 ms factorization
+  // costs ~7 GMRES iterations with their 2 delta products) gets 4 (a budget of 7, not 3: 248
+  // -> 107 factorizations in the paper run, the same Krylov time). Counts of flops and
+  // iterations only: deterministic.
   if (options_.krylov_budget > 0) return options_.krylov_budget;
   const auto& st = linear_.stats();
   const double apply = st.solve_flops + 2.0 * static_cast<double>(jacobian_.nnz());
-  if (!(st.factorization_flops > 0.0) || !(apply > 0.0)) return options_.krylov_max_iterations;
-  const double ratio = st.factorization_flops / (10.0 * apply);
+  if (!(st.factorization_flops > 0.0) || !(apply > 0.0) || !(st.solve_flops > 0.0))
+    return options_.krylov_max_iterations;
+  const double speed = std::clamp(st.factorization_flops / st.solve_flops / 9.0, 1.0, 10.0);
+  const double ratio = st.factorization_flops / (speed * apply);
   return static_cast<int>(std::clamp(ratio, 2.0, 1e6));
 }
 

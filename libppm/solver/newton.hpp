@@ -93,6 +93,9 @@ struct NewtonOptions {
   bool matrix_free = true;
   /// krylov: GMRES gives up (and Newton refactorizes at once) after this many.
   int krylov_max_iterations = 60;
+  /// GMRES's restart length (basis vectors kept, two per iteration: v and M^-1 v); fixed
+  /// when the Newton is constructed.
+  int krylov_restart = 30;
   /// krylov: GMRES applications beyond the first solve's (the staleness cost) between
   /// factorizations; 0 = what one factorization is
   /// worth, from the solver's flop counts (newton.cpp, krylov_budget()).
