@@ -64,7 +64,9 @@ TEST(Retention, SaturationOnlyMatchesTheFullEvaluation) {
     EXPECT_EQ(s.saturation, full.saturation) << p;
     EXPECT_EQ(s.d_saturation, full.d_saturation) << p;
     EXPECT_EQ(s.d2_saturation, full.d2_saturation) << p;
-    if (p < 0.0) EXPECT_TRUE(std::isnan(s.relative_permeability)) << p;
+    if (p < 0.0) {
+      EXPECT_TRUE(std::isnan(s.relative_permeability)) << p;
+    }
   }
 }
 
