@@ -47,21 +47,24 @@ void SecantMemory::push(std::span<const double> s, std::span<const double> y,
   if (capacity_ == 0) return;
   PPM_ASSERT(s.size() == y.size() && s.size() == constrained.size());
   if (!s_.empty() && s_.front().size() != s.size()) clear();
-  std::vector<double> sv(s.size()), yv(y.size());
   double sn = 0.0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (constrained[i]) continue;
-    sv[i] = s[i];
-    yv[i] = y[i];
-    sn += s[i] * s[i];
-  }
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (!constrained[i]) sn += s[i] * s[i];
   if (!(sn > 0.0) || !std::isfinite(sn)) return;  // nothing moved: no information
+  // Full: the oldest pair's storage takes the new one (no allocation once full).
   if (static_cast<int>(s_.size()) == capacity_) {
-    s_.erase(s_.begin());
-    y_.erase(y_.begin());
+    std::rotate(s_.begin(), s_.begin() + 1, s_.end());
+    std::rotate(y_.begin(), y_.begin() + 1, y_.end());
+  } else {
+    s_.emplace_back(s.size());
+    y_.emplace_back(y.size());
   }
-  s_.push_back(std::move(sv));
-  y_.push_back(std::move(yv));
+  auto& sv = s_.back();
+  auto& yv = y_.back();
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    sv[i] = constrained[i] ? 0.0 : s[i];
+    yv[i] = constrained[i] ? 0.0 : y[i];
+  }
 }
 
 bool SecantMemory::correct(std::span<double> x, std::span<const double> r,
@@ -78,42 +81,42 @@ bool SecantMemory::correct(std::span<double> x, std::span<const double> r,
     return d;
   };
   // Modified Gram-Schmidt on the y_j: Y = Q R, c = -R^-1 Q^T r; a y_j nearly in the span
-  // of the earlier ones is dropped.
-  std::vector<std::vector<double>> q;
-  std::vector<int> used;
-  std::vector<double> rr(static_cast<std::size_t>(k * k), 0.0);  // R, column-major k x k
+  // of the earlier ones is dropped. Q, R and c live in the workspace (sized once).
+  if (q_.size() < static_cast<std::size_t>(k)) q_.resize(static_cast<std::size_t>(k));
+  used_.clear();
+  rr_.assign(static_cast<std::size_t>(k * k), 0.0);  // R, column-major k x k
   for (int j = 0; j < k; ++j) {
-    std::vector<double> v = y_[static_cast<std::size_t>(j)];
+    const int col = static_cast<int>(used_.size());
+    std::vector<double>& v = q_[static_cast<std::size_t>(col)];
+    v.assign(y_[static_cast<std::size_t>(j)].begin(), y_[static_cast<std::size_t>(j)].end());
     const double norm0 = std::sqrt(inner(v, v));
     if (!(norm0 > 0.0) || !std::isfinite(norm0)) continue;
-    const int col = static_cast<int>(used.size());
     for (int i = 0; i < col; ++i) {
-      const auto& qi = q[static_cast<std::size_t>(i)];
+      const auto& qi = q_[static_cast<std::size_t>(i)];
       const double d = inner(qi, v);
-      rr[static_cast<std::size_t>(col * k + i)] = d;
+      rr_[static_cast<std::size_t>(col * k + i)] = d;
       for (std::size_t p = 0; p < n; ++p) v[p] -= d * qi[p];
     }
     const double norm = std::sqrt(inner(v, v));
     if (!(norm > 1e-8 * norm0)) continue;
     for (double& e : v) e /= norm;
-    rr[static_cast<std::size_t>(col * k + col)] = norm;
-    q.push_back(std::move(v));
-    used.push_back(j);
+    rr_[static_cast<std::size_t>(col * k + col)] = norm;
+    used_.push_back(j);
   }
-  const int m = static_cast<int>(used.size());
+  const int m = static_cast<int>(used_.size());
   if (m == 0) return false;
-  std::vector<double> c(static_cast<std::size_t>(m));
+  c_.assign(static_cast<std::size_t>(m), 0.0);
   for (int i = m - 1; i >= 0; --i) {  // R c = -Q^T r
-    double t = -inner(q[static_cast<std::size_t>(i)], r);
+    double t = -inner(q_[static_cast<std::size_t>(i)], r);
     for (int j = i + 1; j < m; ++j)
-      t -= rr[static_cast<std::size_t>(j * k + i)] * c[static_cast<std::size_t>(j)];
-    c[static_cast<std::size_t>(i)] = t / rr[static_cast<std::size_t>(i * k + i)];
+      t -= rr_[static_cast<std::size_t>(j * k + i)] * c_[static_cast<std::size_t>(j)];
+    c_[static_cast<std::size_t>(i)] = t / rr_[static_cast<std::size_t>(i * k + i)];
   }
-  for (double ci : c)
+  for (double ci : c_)
     if (!std::isfinite(ci)) return false;
   for (int i = 0; i < m; ++i) {
-    const auto& sv = s_[static_cast<std::size_t>(used[static_cast<std::size_t>(i)])];
-    const double ci = c[static_cast<std::size_t>(i)];
+    const auto& sv = s_[static_cast<std::size_t>(used_[static_cast<std::size_t>(i)])];
+    const double ci = c_[static_cast<std::size_t>(i)];
     for (std::size_t p = 0; p < n; ++p) x[p] += ci * sv[p];
   }
   return true;

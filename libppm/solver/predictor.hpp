@@ -79,6 +79,11 @@ class SecantMemory {
  private:
   int capacity_;
   std::vector<std::vector<double>> s_, y_;
+  // correct()'s workspace (Q's columns, R, the used pairs, c): no allocation per call once
+  // sized, so one object serves one caller at a time.
+  mutable std::vector<std::vector<double>> q_;
+  mutable std::vector<double> rr_, c_;
+  mutable std::vector<int> used_;
 };
 
 }  // namespace ppm::solver

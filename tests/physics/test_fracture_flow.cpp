@@ -932,7 +932,9 @@ void check_fracture_load_tangent(int dim, bool crossing, bool neo = false, bool 
     blended += slope > 0.0 && slope < 1.0;
   }
   EXPECT_GT(sloped, 3);
-  if (open < 2e-4) EXPECT_GT(blended, 3) << "apertures in the floor's blend";
+  if (open < 2e-4) {
+    EXPECT_GT(blended, 3) << "apertures in the floor's blend";
+  }
   const auto& flags = crossing ? ff.crossing_load_bonds() : ff.gamma_force();
   if (crossing) {
     Index twos = 0;

@@ -147,7 +147,9 @@ TEST(SolverPaths, FlowConductancePreconditionerMatchesTheFactorizedTangent) {
     const Run lu = run(dim, "umfpack"), cond = run(dim, dim == 3 ? "auto" : "conductance");
     EXPECT_GT(lu.fracture, 0) << dim << "D";
     EXPECT_EQ(lu.broken, cond.broken) << dim << "D";
-    if (dim == 3) EXPECT_GT(lu.broken, 0) << "bonds break in the 3D block";
+    if (dim == 3) {
+      EXPECT_GT(lu.broken, 0) << "bonds break in the 3D block";
+    }
     ASSERT_EQ(lu.p.size(), cond.p.size());
     double diff = 0.0, scale = 0.0;
     for (std::size_t i = 0; i < lu.p.size(); ++i) {
